@@ -1,0 +1,1 @@
+//! Benchmark support for viscera (scenes shared by the benches).

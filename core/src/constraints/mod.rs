@@ -1,0 +1,86 @@
+//! XPBD constraints, one file per kind, sharing the update in [`xpbd_delta`].
+//!
+//! # The XPBD update
+//! A constraint `C(x) = 0` (or `C(x) ≥ 0` / `≤ 0` for unilateral ones) with compliance
+//! `α` (the inverse of its stiffness; 0 is a hard constraint) and Lagrange multiplier
+//! `λ` is projected by
+//!
+//! ```text
+//! α̃ = α / Δt²
+//! Δλ = (−C(x) − α̃ λ) / (Σ_k w_k |∇_k C|² + α̃)
+//! Δx_k = w_k ∇_k C Δλ,   λ ← λ + Δλ
+//! ```
+//!
+//! `λ` is set to zero at the start of every substep and kept across the iterations of
+//! that substep. (Resetting it every iteration instead turns the compliant update into
+//! plain PBD, whose stiffness grows with the iteration count.) With constraint damping
+//! `β` (units of time × stiffness, so that `α β` is a time), `γ = α β / Δt` and
+//!
+//! ```text
+//! Δλ = (−C − α̃ λ − γ ∇C·(x − x_prev)) / ((1 + γ) Σ_k w_k |∇_k C|² + α̃)
+//! ```
+//!
+//! The force the constraint exerts on node `k` during the substep is
+//! `∇_k C λ / Δt²` (N); the observables use it for reaction forces.
+
+mod attachment;
+mod plane;
+mod strain_limit;
+mod surface_volume;
+mod tet_volume;
+
+pub use attachment::{AttachmentId, Attachments};
+pub use plane::Planes;
+pub use strain_limit::StrainLimits;
+pub use surface_volume::SurfaceVolumes;
+pub use tet_volume::{six_volume_and_gradients, TetVolumes};
+
+/// The XPBD multiplier increment `Δλ` of one constraint.
+///
+/// `c`: constraint value; `lambda`: its multiplier so far this substep; `wgrad2`:
+/// `Σ w_k |∇_k C|²`; `alpha_tilde`: `α / Δt²`; `gamma`: `α β / Δt` (0 without damping);
+/// `grad_dx`: `∇C · (x − x_prev)` (ignored when `gamma` is 0). Returns 0 when the
+/// denominator vanishes (every node of the constraint immovable and `α = 0`).
+#[inline]
+#[must_use]
+pub fn xpbd_delta(
+    c: f32,
+    lambda: f32,
+    wgrad2: f32,
+    alpha_tilde: f32,
+    gamma: f32,
+    grad_dx: f32,
+) -> f32 {
+    let den = (1.0 + gamma) * wgrad2 + alpha_tilde;
+    if den <= f32::MIN_POSITIVE {
+        return 0.0;
+    }
+    (-c - alpha_tilde * lambda - gamma * grad_dx) / den
+}
+
+/// Per-substep constants shared by every projection.
+#[derive(Clone, Copy, Debug)]
+pub struct SubstepCtx {
+    /// Substep length Δt (s).
+    pub dt: f32,
+    /// `1 / Δt²` (1/s²).
+    pub inv_dt2: f32,
+}
+
+impl SubstepCtx {
+    /// Constants for a substep of length `dt`.
+    #[must_use]
+    pub fn new(dt: f32) -> Self {
+        Self {
+            dt,
+            inv_dt2: 1.0 / (dt * dt),
+        }
+    }
+
+    /// `α̃` and `γ` for compliance `alpha` and damping `beta`.
+    #[inline]
+    #[must_use]
+    pub fn alpha_gamma(&self, alpha: f32, beta: f32) -> (f32, f32) {
+        (alpha * self.inv_dt2, alpha * beta / self.dt)
+    }
+}

@@ -1,0 +1,10 @@
+//! Geometry: plain mesh containers and procedural generators.
+//!
+//! Meshes here are pure data (positions in metres, `u32` element indices); they know
+//! nothing of masses, springs or constraints. The scene builder turns them into bodies.
+
+mod mesh;
+#[path = "procedural_tmp.rs"]
+pub mod procedural;
+
+pub use mesh::{TetMesh, TriMesh};

@@ -1,0 +1,48 @@
+//! # viscera
+//!
+//! A real-time soft-tissue engine: nonlinear viscoelastic mass-spring-dampers whose
+//! forces feed the prediction of extended position-based dynamics (XPBD), which then
+//! projects strain-limit, tet-volume, surface-volume, attachment and contact
+//! constraints. The method is that of Xu, Lu & Liu (R. Soc. Open Sci. 2018); the model
+//! as this crate defines it is written out in `docs/model.md` and, per piece, in the
+//! module docs:
+//!
+//! - the spring law: [`viscera_simd`] (crate docs) and [`data`];
+//! - the XPBD update and each constraint: [`constraints`];
+//! - the step: [`solver`];
+//! - observables: [`world`].
+//!
+//! Layers, each using only those below it: [`data`] and [`geometry`] →
+//! [`constraints`] → [`solver`] → [`builder`] and [`world`].
+//!
+//! Units are SI throughout (m, kg, s, N).
+//!
+//! ```
+//! use viscera::{geometry::procedural, Material, SceneBuilder};
+//! use glam::Vec3;
+//!
+//! let mesh = procedural::box_tets(Vec3::ZERO, Vec3::splat(0.06), [3, 3, 3]);
+//! let mut scene = SceneBuilder::new();
+//! let cube = scene.solid("cube", &mesh, &Material::soft_tissue());
+//! scene.pin_where(cube, |p| p.z < 1e-6);
+//! let (mut world, _report) = scene.build().expect("valid scene");
+//! for _ in 0..10 {
+//!     world.step();
+//! }
+//! assert!(world.volume_ratio(0) > 0.95);
+//! ```
+
+pub mod builder;
+pub mod constraints;
+pub mod data;
+pub mod geometry;
+pub mod material;
+pub mod solver;
+pub mod world;
+
+pub use builder::{BodyId, BuildError, BuildReport, SceneBuilder};
+pub use data::{NodeId, NodeKind};
+pub use glam;
+pub use material::{Material, StrainLimit};
+pub use solver::SolverSettings;
+pub use world::{World, WorldError};

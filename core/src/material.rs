@@ -1,0 +1,166 @@
+//! Materials: the parameters a body's springs, masses and constraints are made from.
+//!
+//! Spring parameters (`k1`, `k2`, `b1`) apply to every spring of the body as given:
+//! like the method they come from, they are per-spring quantities, so the same
+//! material on a finer mesh is a different (stiffer in total, lighter per node)
+//! discretisation. Volume compliances are given as inverse bulk moduli (1/Pa) and
+//! converted per element (`α = 36 V0 / κ`, see the constraint docs), which makes them
+//! independent of the mesh.
+
+/// Unilateral strain limits on every spring edge of a body.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StrainLimit {
+    /// Largest allowed stretch, a fraction of rest length (0.3 = 130 %), ≥ 0.
+    pub max_stretch: f32,
+    /// Largest allowed compression, a fraction of rest length (0.3 = 70 %), in [0, 1).
+    pub max_compression: f32,
+    /// Compliance α (m/N), ≥ 0; 0 is a hard limit.
+    pub compliance: f32,
+}
+
+/// The parameters of one body.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Material {
+    /// Density (kg/m³), > 0.
+    pub density: f32,
+    /// Wall thickness (m) of a hollow body, used for its mass (area × thickness ×
+    /// density), > 0. Ignored for solids.
+    pub thickness: f32,
+    /// Whether the body gets springs on its edges.
+    pub springs: bool,
+    /// Cubic spring coefficient `k1` (N/m³), ≥ 0.
+    pub k1: f32,
+    /// Linear spring stiffness `k2` (N/m), ≥ 0.
+    pub k2: f32,
+    /// Spring dashpot `b1` (N·s/m), ≥ 0.
+    pub b1: f32,
+    /// Node damping `b0` (N·s/m), ≥ 0: force `−b0 v` on every node.
+    pub b0: f32,
+    /// Maxwell branch stiffness (N/m), ≥ 0; 0 disables the branch.
+    pub maxwell_stiffness: f32,
+    /// Maxwell branch viscosity (N·s/m), > 0 where the branch is on.
+    pub maxwell_viscosity: f32,
+    /// Strain limits on the spring edges, if any.
+    pub strain_limit: Option<StrainLimit>,
+    /// Volume constraint compliance as an inverse bulk modulus (1/Pa), ≥ 0; `None`
+    /// disables it. Solids get one constraint per tet, hollow bodies one global
+    /// constraint over their surface.
+    pub volume_compliance: Option<f32>,
+    /// Pressure factor of a hollow body's global volume: its target is `p` times the
+    /// rest volume, > 0.
+    pub pressure: f32,
+    /// XPBD constraint damping β applied to the volume and strain constraints, ≥ 0
+    /// (units make `α β` a time).
+    pub constraint_damping: f32,
+}
+
+impl Default for Material {
+    fn default() -> Self {
+        Self::soft_tissue()
+    }
+}
+
+impl Material {
+    /// A generic soft-tissue material, in the range of the cube experiments
+    /// (docs/experiments.md): 1000 kg/m³, `k1 = 2e5 N/m³`, `k2 = 10 N/m`
+    /// (`e* ≈ 4.1 mm`), `b1 = 0.05 N·s/m`, `b0 = 0.01 N·s/m`, strain limits ±50 %, tet
+    /// volumes with bulk modulus 20 kPa.
+    #[must_use]
+    pub fn soft_tissue() -> Self {
+        Self {
+            density: 1000.0,
+            thickness: 0.002,
+            springs: true,
+            k1: 2.0e5,
+            k2: 10.0,
+            b1: 0.05,
+            b0: 0.01,
+            maxwell_stiffness: 0.0,
+            maxwell_viscosity: 1.0,
+            strain_limit: Some(StrainLimit {
+                max_stretch: 0.5,
+                max_compression: 0.5,
+                compliance: 0.0,
+            }),
+            volume_compliance: Some(1.0 / 20.0e3),
+            pressure: 1.0,
+            constraint_damping: 0.0,
+        }
+    }
+
+    /// A liver-like solid: the soft-tissue material with firmer springs and nearly
+    /// incompressible tets (bulk modulus 100 kPa).
+    #[must_use]
+    pub fn liver() -> Self {
+        Self {
+            k1: 4.0e5,
+            k2: 20.0,
+            b1: 0.1,
+            b0: 0.005,
+            volume_compliance: Some(1.0 / 100.0e3),
+            ..Self::soft_tissue()
+        }
+    }
+
+    /// A gallbladder-like hollow organ: 1.5 mm wall, softer springs, a global volume
+    /// constraint with bulk modulus 50 kPa (a fluid-filled sac).
+    #[must_use]
+    pub fn gallbladder() -> Self {
+        Self {
+            density: 1050.0,
+            thickness: 0.0015,
+            k1: 1.0e5,
+            k2: 5.0,
+            b1: 0.02,
+            b0: 0.002,
+            volume_compliance: Some(1.0 / 50.0e3),
+            ..Self::soft_tissue()
+        }
+    }
+
+    /// Check every field; on failure the name, value and requirement of the first bad
+    /// field.
+    pub(crate) fn check(&self) -> Result<(), (&'static str, f32, &'static str)> {
+        let nonneg = |name, v: f32| {
+            if v.is_finite() && v >= 0.0 {
+                Ok(())
+            } else {
+                Err((name, v, "must be finite and >= 0"))
+            }
+        };
+        let pos = |name, v: f32| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err((name, v, "must be finite and > 0"))
+            }
+        };
+        pos("density", self.density)?;
+        pos("thickness", self.thickness)?;
+        nonneg("k1", self.k1)?;
+        nonneg("k2", self.k2)?;
+        nonneg("b1", self.b1)?;
+        nonneg("b0", self.b0)?;
+        nonneg("maxwell_stiffness", self.maxwell_stiffness)?;
+        if self.maxwell_stiffness > 0.0 {
+            pos("maxwell_viscosity", self.maxwell_viscosity)?;
+        }
+        if let Some(s) = self.strain_limit {
+            nonneg("strain_limit.max_stretch", s.max_stretch)?;
+            nonneg("strain_limit.compliance", s.compliance)?;
+            if !(s.max_compression.is_finite() && (0.0..1.0).contains(&s.max_compression)) {
+                return Err((
+                    "strain_limit.max_compression",
+                    s.max_compression,
+                    "must be in [0, 1)",
+                ));
+            }
+        }
+        if let Some(c) = self.volume_compliance {
+            nonneg("volume_compliance", c)?;
+        }
+        pos("pressure", self.pressure)?;
+        nonneg("constraint_damping", self.constraint_damping)?;
+        Ok(())
+    }
+}

@@ -1,0 +1,11 @@
+//! The solver: settings, the step plan and the step itself.
+//!
+//! The state the solver advances is a [`System`]: the node and spring arenas and one
+//! arena per constraint kind. A [`StepPlan`] records which stages the system needs, so a
+//! stage a scene does not use is never entered.
+
+mod settings;
+mod step;
+
+pub use settings::{SettingsError, SolverSettings};
+pub use step::{StepPlan, System};

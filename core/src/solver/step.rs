@@ -1,0 +1,255 @@
+//! One frame of the method (docs/model.md, "One step").
+//!
+//! Per substep of length Δt = frame_dt / substeps:
+//! 1. spring forces `f_s` (and Maxwell branches) at the substep's start;
+//! 2. prediction with implicit node damping
+//!    `v ← (v + Δt (g + w (f_s + f_ext))) / (1 + Δt w b0)`, `x ← x + Δt v`;
+//!    kinematic nodes and attachment targets move to their substep positions;
+//! 3. every λ set to zero, then `iterations` Gauss–Seidel sweeps over the constraint
+//!    kinds the scene holds (strain limits, tet volumes, surface volumes,
+//!    attachments, planes last so contacts win);
+//! 4. `v ← (x − x_prev) / Δt`.
+
+use super::SolverSettings;
+use crate::constraints::{
+    Attachments, Planes, StrainLimits, SubstepCtx, SurfaceVolumes, TetVolumes,
+};
+use crate::data::{Nodes, Springs};
+use glam::Vec3;
+
+/// Which stages a system needs; built from what it holds.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct StepPlan {
+    /// Spring pass.
+    pub springs: bool,
+    /// Maxwell branch pass.
+    pub maxwell: bool,
+    /// External forces present.
+    pub external_forces: bool,
+    /// Kinematic node interpolation.
+    pub kinematic: bool,
+    /// Strain-limit projection.
+    pub strain_limits: bool,
+    /// Tet-volume projection.
+    pub tet_volumes: bool,
+    /// Surface-volume projection.
+    pub surface_volumes: bool,
+    /// Attachment projection.
+    pub attachments: bool,
+    /// Plane contacts.
+    pub planes: bool,
+}
+
+/// Everything the solver advances.
+#[derive(Clone, Debug, Default)]
+pub struct System {
+    /// Node arena.
+    pub nodes: Nodes,
+    /// Spring arena.
+    pub springs: Springs,
+    /// Strain limits.
+    pub strain_limits: StrainLimits,
+    /// Tet volumes.
+    pub tet_volumes: TetVolumes,
+    /// Surface volumes.
+    pub surface_volumes: SurfaceVolumes,
+    /// Attachments.
+    pub attachments: Attachments,
+    /// Planes.
+    pub planes: Planes,
+    /// Kinematic nodes.
+    pub kinematic_nodes: Vec<u32>,
+    /// Their positions at the start of the current frame (m).
+    pub kinematic_start: Vec<Vec3>,
+    /// Their targets at the end of the current frame (m).
+    pub kinematic_targets: Vec<Vec3>,
+    /// Force scratch (N), one per node.
+    pub forces: Vec<Vec3>,
+    /// The stages to run.
+    pub plan: StepPlan,
+}
+
+impl System {
+    /// Recompute the plan from what the system holds.
+    pub fn refresh_plan(&mut self) {
+        self.plan = StepPlan {
+            springs: !self.springs.is_empty(),
+            maxwell: self.springs.has_maxwell(),
+            external_forces: self.nodes.external_forces.iter().any(|f| *f != Vec3::ZERO),
+            kinematic: !self.kinematic_nodes.is_empty(),
+            strain_limits: !self.strain_limits.is_empty(),
+            tet_volumes: !self.tet_volumes.is_empty(),
+            surface_volumes: !self.surface_volumes.is_empty(),
+            attachments: self.attachments.active.iter().any(|&a| a),
+            planes: !self.planes.is_empty(),
+        };
+        self.forces.resize(self.nodes.len(), Vec3::ZERO);
+    }
+
+    /// Advance one frame. Allocates nothing.
+    pub fn step(&mut self, settings: &SolverSettings) {
+        let n_sub = settings.substeps.max(1) as usize;
+        let dt = settings.frame_dt / n_sub as f32;
+        let ctx = SubstepCtx::new(dt);
+        let plan = self.plan;
+        if plan.kinematic {
+            for (k, &i) in self.kinematic_nodes.iter().enumerate() {
+                self.kinematic_start[k] = self.nodes.positions[i as usize];
+            }
+        }
+        let g = settings.gravity.to_array();
+        for s in 0..n_sub {
+            self.forces.fill(Vec3::ZERO);
+            {
+                let x = bytemuck::cast_slice::<Vec3, f32>(&self.nodes.positions);
+                let f = bytemuck::cast_slice_mut::<Vec3, f32>(&mut self.forces);
+                if plan.springs {
+                    let v = bytemuck::cast_slice::<Vec3, f32>(&self.nodes.velocities);
+                    viscera_simd::spring_forces(x, v, &self.springs.params(), f);
+                }
+                if plan.maxwell {
+                    let sp = &mut self.springs;
+                    viscera_simd::maxwell_forces(
+                        x,
+                        &sp.a,
+                        &sp.b,
+                        &sp.rest_lengths,
+                        &sp.maxwell_stiffness,
+                        &sp.maxwell_viscosity,
+                        &mut sp.maxwell_state,
+                        dt,
+                        f,
+                    );
+                }
+            }
+            if plan.external_forces {
+                for (f, e) in self.forces.iter_mut().zip(&self.nodes.external_forces) {
+                    *f += *e;
+                }
+            }
+            let nodes = &mut self.nodes;
+            viscera_simd::predict(
+                bytemuck::cast_slice_mut(&mut nodes.positions),
+                bytemuck::cast_slice_mut(&mut nodes.prev_positions),
+                bytemuck::cast_slice_mut(&mut nodes.velocities),
+                &nodes.inv_masses,
+                &nodes.damping,
+                bytemuck::cast_slice(&self.forces),
+                g,
+                dt,
+            );
+            if plan.kinematic {
+                let t = (s + 1) as f32 / n_sub as f32;
+                for (k, &i) in self.kinematic_nodes.iter().enumerate() {
+                    nodes.positions[i as usize] =
+                        self.kinematic_start[k].lerp(self.kinematic_targets[k], t);
+                }
+            }
+            if plan.attachments {
+                self.attachments.interpolate_targets(s, n_sub);
+            }
+            Self::reset_lambdas(
+                plan,
+                &mut self.strain_limits,
+                &mut self.tet_volumes,
+                &mut self.surface_volumes,
+                &mut self.attachments,
+                &mut self.planes,
+            );
+            let (x, xp, w) = (
+                &mut nodes.positions,
+                &nodes.prev_positions,
+                &nodes.inv_masses,
+            );
+            for _ in 0..settings.iterations {
+                if plan.strain_limits {
+                    self.strain_limits.project(x, xp, w, &ctx);
+                }
+                if plan.tet_volumes {
+                    self.tet_volumes.project(x, xp, w, &ctx);
+                }
+                if plan.surface_volumes {
+                    self.surface_volumes.project(x, xp, w, &ctx);
+                }
+                if plan.attachments {
+                    self.attachments.project(x, xp, w, &ctx);
+                }
+                if plan.planes {
+                    self.planes.project(x, w, &ctx);
+                }
+            }
+            viscera_simd::update_velocities(
+                bytemuck::cast_slice(&nodes.positions),
+                bytemuck::cast_slice(&nodes.prev_positions),
+                bytemuck::cast_slice_mut(&mut nodes.velocities),
+                dt,
+            );
+        }
+        if plan.attachments {
+            let a = &mut self.attachments;
+            a.start_targets.copy_from_slice(&a.targets);
+        }
+    }
+
+    fn reset_lambdas(
+        p: StepPlan,
+        sl: &mut StrainLimits,
+        tv: &mut TetVolumes,
+        sv: &mut SurfaceVolumes,
+        at: &mut Attachments,
+        pl: &mut Planes,
+    ) {
+        if p.strain_limits {
+            sl.lambdas.fill(0.0);
+        }
+        if p.tet_volumes {
+            tv.lambdas.fill(0.0);
+        }
+        if p.surface_volumes {
+            sv.lambdas.fill(0.0);
+        }
+        if p.attachments {
+            at.lambdas.fill(0.0);
+        }
+        if p.planes {
+            pl.lambdas.fill(0.0);
+        }
+    }
+
+    /// Internal force on every node (N) at the current state: springs (and Maxwell
+    /// branches, at their current internal state) plus every constraint's
+    /// `∇C λ / Δt²` from the last substep. `out` is overwritten; it must have one entry
+    /// per node.
+    pub fn internal_forces(&self, settings: &SolverSettings, out: &mut [Vec3]) {
+        out.fill(Vec3::ZERO);
+        let x = &self.nodes.positions;
+        {
+            let xf = bytemuck::cast_slice::<Vec3, f32>(x);
+            let vf = bytemuck::cast_slice::<Vec3, f32>(&self.nodes.velocities);
+            let of = bytemuck::cast_slice_mut::<Vec3, f32>(out);
+            viscera_simd::spring_forces(xf, vf, &self.springs.params(), of);
+        }
+        let sp = &self.springs;
+        for s in 0..sp.len() {
+            let km = sp.maxwell_stiffness[s];
+            if km <= 0.0 {
+                continue;
+            }
+            let (i, j) = (sp.a[s] as usize, sp.b[s] as usize);
+            let d = x[j] - x[i];
+            let l = d.length();
+            if l > 0.0 {
+                let f = d / l * (km * (l - sp.rest_lengths[s] - sp.maxwell_state[s]));
+                out[i] += f;
+                out[j] -= f;
+            }
+        }
+        let dt = settings.substep_dt();
+        let inv_dt2 = 1.0 / (dt * dt);
+        self.strain_limits.add_forces(x, inv_dt2, out);
+        self.tet_volumes.add_forces(x, inv_dt2, out);
+        self.surface_volumes.add_forces(x, inv_dt2, out);
+        self.attachments.add_forces(x, inv_dt2, out);
+        self.planes.add_forces(inv_dt2, out);
+    }
+}

@@ -1,0 +1,465 @@
+//! The world a caller steps and observes.
+//!
+//! # Observables
+//! - **Reaction force** on a set of held nodes (pinned, kinematic or attached): the
+//!   force the supports must apply to keep those nodes where they are, `−Σ (f_int +
+//!   m g + f_ext)` over the nodes, with `f_int` the spring forces plus every
+//!   constraint's `∇C λ / Δt²` from the last substep. Inertia of moving kinematic
+//!   nodes is not included (they are massless to the solver).
+//! - **Attachment force**: the force the tissue exerts on the holder of an attachment
+//!   (what a tool would feel), `−∇C λ / Δt²`.
+//! - **Volume** of a body (tet sum for solids, enclosed volume for hollow bodies) and
+//!   its ratio to the rest volume.
+//! - **Kinetic energy** `Σ ½ m v²` over dynamic nodes.
+//! - **Constraint violation**, per kind.
+//! - **Stability**: where the explicit spring pass stands against its stability bounds
+//!   (`Δt² k (w_i + w_j) < 4` elastic, `Δt b1 (w_i + w_j) < 2` dashpot).
+
+use crate::constraints::AttachmentId;
+use crate::data::{NodeId, NodeKind, Nodes, Springs};
+use crate::material::Material;
+use crate::solver::{SettingsError, SolverSettings, System};
+use glam::Vec3;
+use std::ops::Range;
+
+/// What kind of body.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum BodyKind {
+    /// A solid from a tet mesh.
+    Solid,
+    /// A hollow body from a closed surface.
+    Hollow,
+    /// Point masses and edges.
+    Custom,
+}
+
+/// A built body: where its nodes and elements sit in the world's arenas.
+#[derive(Clone, Debug)]
+pub struct Body {
+    /// Name given at build time.
+    pub name: String,
+    /// Kind.
+    pub kind: BodyKind,
+    /// World node ids of the body (contiguous).
+    pub nodes: Range<u32>,
+    /// World spring ids of the body (contiguous).
+    pub springs: Range<u32>,
+    /// Its tets in world node ids (solids), positively oriented.
+    pub tets: Vec<[u32; 4]>,
+    /// Its tet-volume constraints (indices into the tet-volume arena).
+    pub tet_constraints: Range<usize>,
+    /// Its outer surface in world node ids (boundary of the tets, or the given surface).
+    pub surface: Vec<[u32; 3]>,
+    /// Its global surface-volume constraint, if any.
+    pub surface_constraint: Option<usize>,
+    /// Rest volume (m³); 0 for custom bodies.
+    pub rest_volume: f64,
+    /// The material it was built with.
+    pub material: Material,
+}
+
+impl Body {
+    /// Number of nodes.
+    #[must_use]
+    pub fn node_count(&self) -> usize {
+        (self.nodes.end - self.nodes.start) as usize
+    }
+
+    /// World id of the body's node `local`, if it exists.
+    #[must_use]
+    pub fn node(&self, local: u32) -> Option<NodeId> {
+        (local < self.nodes.end - self.nodes.start).then(|| NodeId(self.nodes.start + local))
+    }
+}
+
+/// A reference to something that does not exist in the world.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum WorldError {
+    /// No such node.
+    #[error("node {node} does not exist (the world has {count} nodes)")]
+    NoSuchNode {
+        /// The node.
+        node: u32,
+        /// Node count.
+        count: usize,
+    },
+    /// The node is not kinematic.
+    #[error("node {node} is not kinematic")]
+    NotKinematic {
+        /// The node.
+        node: u32,
+    },
+    /// No such attachment.
+    #[error("attachment {id} does not exist (the world has {count})")]
+    NoSuchAttachment {
+        /// The attachment.
+        id: u32,
+        /// Attachment count.
+        count: usize,
+    },
+    /// A non-finite vector was given.
+    #[error("{what} must be finite")]
+    NonFinite {
+        /// What was given.
+        what: &'static str,
+    },
+    /// Bad settings.
+    #[error(transparent)]
+    Settings(#[from] SettingsError),
+}
+
+/// Constraint violation per kind at the current state.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Violations {
+    /// Largest strain-limit violation (m).
+    pub strain_limit: f32,
+    /// Largest relative tet-volume error.
+    pub tet_volume: f32,
+    /// Largest relative surface-volume error.
+    pub surface_volume: f32,
+    /// Largest attachment distance (m).
+    pub attachment: f32,
+    /// Deepest plane penetration (m).
+    pub plane: f32,
+}
+
+/// Where the explicit spring pass stands against its stability bounds (ratios; above 1
+/// means past the bound, where the spring pass alone would diverge and the constraints
+/// have to hold the body).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Stability {
+    /// `max Δt² k2 (w_i + w_j) / 4` over springs.
+    pub elastic: f32,
+    /// `max Δt b1 (w_i + w_j) / 2` over springs.
+    pub dashpot: f32,
+}
+
+impl Stability {
+    /// Warnings for ratios above 1.
+    #[must_use]
+    pub fn warnings(&self) -> Vec<String> {
+        let mut w = Vec::new();
+        if self.elastic > 1.0 {
+            w.push(format!(
+                "spring stiffness is {:.2}x past the explicit stability bound (dt^2 k (wi+wj) < 4): raise substeps",
+                self.elastic
+            ));
+        }
+        if self.dashpot > 1.0 {
+            w.push(format!(
+                "spring dashpot b1 is {:.2}x past the explicit stability bound (dt b1 (wi+wj) < 2): raise substeps",
+                self.dashpot
+            ));
+        }
+        w
+    }
+}
+
+/// A built scene: the arenas, the bodies and the settings.
+#[derive(Clone, Debug)]
+pub struct World {
+    sys: System,
+    bodies: Vec<Body>,
+    settings: SolverSettings,
+    time: f64,
+    frame: u64,
+}
+
+impl World {
+    pub(crate) fn new(sys: System, bodies: Vec<Body>, settings: SolverSettings) -> Self {
+        Self {
+            sys,
+            bodies,
+            settings,
+            time: 0.0,
+            frame: 0,
+        }
+    }
+
+    /// Advance one frame of `settings().frame_dt` seconds.
+    pub fn step(&mut self) {
+        self.sys.step(&self.settings);
+        self.time += f64::from(self.settings.frame_dt);
+        self.frame += 1;
+    }
+
+    /// Simulated time (s).
+    #[must_use]
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// Frames stepped.
+    #[must_use]
+    pub fn frame(&self) -> u64 {
+        self.frame
+    }
+
+    /// The settings.
+    #[must_use]
+    pub fn settings(&self) -> &SolverSettings {
+        &self.settings
+    }
+
+    /// Replace the settings.
+    ///
+    /// # Errors
+    /// If a field is out of range (the old settings are kept).
+    pub fn set_settings(&mut self, settings: SolverSettings) -> Result<(), WorldError> {
+        settings.validate()?;
+        self.settings = settings;
+        Ok(())
+    }
+
+    /// The bodies.
+    #[must_use]
+    pub fn bodies(&self) -> &[Body] {
+        &self.bodies
+    }
+
+    /// The node arena.
+    #[must_use]
+    pub fn nodes(&self) -> &Nodes {
+        &self.sys.nodes
+    }
+
+    /// The spring arena.
+    #[must_use]
+    pub fn springs(&self) -> &Springs {
+        &self.sys.springs
+    }
+
+    /// The whole solver state (arenas of every kind and the step plan).
+    #[must_use]
+    pub fn system(&self) -> &System {
+        &self.sys
+    }
+
+    /// Current node positions (m).
+    #[must_use]
+    pub fn positions(&self) -> &[Vec3] {
+        &self.sys.nodes.positions
+    }
+
+    fn check_node(&self, node: NodeId) -> Result<usize, WorldError> {
+        let n = self.sys.nodes.len();
+        if (node.0 as usize) < n {
+            Ok(node.0 as usize)
+        } else {
+            Err(WorldError::NoSuchNode {
+                node: node.0,
+                count: n,
+            })
+        }
+    }
+
+    /// Set where a kinematic node must be at the end of the next frame (m); it moves
+    /// there linearly over the frame's substeps.
+    ///
+    /// # Errors
+    /// Unknown or non-kinematic node, or a non-finite target.
+    pub fn set_kinematic_target(&mut self, node: NodeId, target: Vec3) -> Result<(), WorldError> {
+        self.check_node(node)?;
+        if !target.is_finite() {
+            return Err(WorldError::NonFinite {
+                what: "kinematic target",
+            });
+        }
+        let k = self
+            .sys
+            .kinematic_nodes
+            .iter()
+            .position(|&i| i == node.0)
+            .ok_or(WorldError::NotKinematic { node: node.0 })?;
+        self.sys.kinematic_targets[k] = target;
+        Ok(())
+    }
+
+    /// Set the external force (N) on a node, replacing the previous one.
+    ///
+    /// # Errors
+    /// Unknown node or non-finite force.
+    pub fn set_external_force(&mut self, node: NodeId, force: Vec3) -> Result<(), WorldError> {
+        let i = self.check_node(node)?;
+        if !force.is_finite() {
+            return Err(WorldError::NonFinite {
+                what: "external force",
+            });
+        }
+        self.sys.nodes.external_forces[i] = force;
+        self.sys.plan.external_forces = self
+            .sys
+            .nodes
+            .external_forces
+            .iter()
+            .any(|f| *f != Vec3::ZERO);
+        Ok(())
+    }
+
+    fn check_attachment(&self, id: AttachmentId) -> Result<usize, WorldError> {
+        let n = self.sys.attachments.len();
+        if (id.0 as usize) < n {
+            Ok(id.0 as usize)
+        } else {
+            Err(WorldError::NoSuchAttachment { id: id.0, count: n })
+        }
+    }
+
+    /// Set where an attachment's target must be at the end of the next frame (m).
+    ///
+    /// # Errors
+    /// Unknown attachment or non-finite target.
+    pub fn set_attachment_target(
+        &mut self,
+        id: AttachmentId,
+        target: Vec3,
+    ) -> Result<(), WorldError> {
+        let k = self.check_attachment(id)?;
+        if !target.is_finite() {
+            return Err(WorldError::NonFinite {
+                what: "attachment target",
+            });
+        }
+        self.sys.attachments.targets[k] = target;
+        Ok(())
+    }
+
+    /// Switch an attachment on or off.
+    ///
+    /// # Errors
+    /// Unknown attachment.
+    pub fn set_attachment_active(
+        &mut self,
+        id: AttachmentId,
+        active: bool,
+    ) -> Result<(), WorldError> {
+        let k = self.check_attachment(id)?;
+        let a = &mut self.sys.attachments;
+        a.active[k] = active;
+        a.lambdas[k] = 0.0;
+        if active {
+            // Start from where the target is now, with no jump from an old frame.
+            a.start_targets[k] = a.targets[k];
+        }
+        self.sys.plan.attachments = a.active.iter().any(|&x| x);
+        Ok(())
+    }
+
+    /// Internal force on every node (N): springs plus constraint forces of the last
+    /// substep. `out` is resized to the node count.
+    pub fn internal_forces(&self, out: &mut Vec<Vec3>) {
+        out.resize(self.sys.nodes.len(), Vec3::ZERO);
+        self.sys.internal_forces(&self.settings, out);
+    }
+
+    /// Reaction force (N) the supports apply to hold `nodes` (see the module docs).
+    /// Unknown node ids are ignored.
+    #[must_use]
+    pub fn reaction_force(&self, nodes: &[NodeId]) -> Vec3 {
+        let mut f = Vec::new();
+        self.internal_forces(&mut f);
+        let n = &self.sys.nodes;
+        let mut total = Vec3::ZERO;
+        for id in nodes {
+            let i = id.0 as usize;
+            if i < n.len() {
+                total -= f[i] + self.settings.gravity * n.masses[i] + n.external_forces[i];
+            }
+        }
+        total
+    }
+
+    /// Force (N) the tissue exerts on the holder of attachment `id`; zero when inactive
+    /// or unknown.
+    #[must_use]
+    pub fn attachment_force(&self, id: AttachmentId) -> Vec3 {
+        let k = id.0 as usize;
+        if k >= self.sys.attachments.len() {
+            return Vec3::ZERO;
+        }
+        let dt = self.settings.substep_dt();
+        -self
+            .sys
+            .attachments
+            .force(k, &self.sys.nodes.positions, 1.0 / (dt * dt))
+    }
+
+    /// Current volume (m³) of body `b`: tet sum for solids, enclosed volume for hollow
+    /// bodies, 0 for custom bodies or an unknown index.
+    #[must_use]
+    pub fn body_volume(&self, b: usize) -> f64 {
+        let Some(body) = self.bodies.get(b) else {
+            return 0.0;
+        };
+        let x = &self.sys.nodes.positions;
+        match body.kind {
+            BodyKind::Solid => {
+                body.tets
+                    .iter()
+                    .map(|t| {
+                        let [a, bb, c, d] = t.map(|i| x[i as usize].as_dvec3());
+                        (bb - a).cross(c - a).dot(d - a)
+                    })
+                    .sum::<f64>()
+                    / 6.0
+            }
+            BodyKind::Hollow => {
+                body.surface
+                    .iter()
+                    .map(|t| {
+                        let [a, bb, c] = t.map(|i| x[i as usize].as_dvec3());
+                        a.cross(bb).dot(c)
+                    })
+                    .sum::<f64>()
+                    / 6.0
+            }
+            BodyKind::Custom => 0.0,
+        }
+    }
+
+    /// Current volume over rest volume of body `b` (1 at rest; NaN for custom bodies).
+    #[must_use]
+    pub fn volume_ratio(&self, b: usize) -> f64 {
+        self.body_volume(b) / self.bodies.get(b).map_or(f64::NAN, |x| x.rest_volume)
+    }
+
+    /// Kinetic energy `Σ ½ m v²` of the dynamic nodes (J).
+    #[must_use]
+    pub fn kinetic_energy(&self) -> f64 {
+        let n = &self.sys.nodes;
+        (0..n.len())
+            .filter(|&i| n.kinds[i] == NodeKind::Dynamic)
+            .map(|i| 0.5 * f64::from(n.masses[i]) * f64::from(n.velocities[i].length_squared()))
+            .sum()
+    }
+
+    /// Constraint violation per kind at the current state.
+    #[must_use]
+    pub fn violations(&self) -> Violations {
+        let x = &self.sys.nodes.positions;
+        Violations {
+            strain_limit: self.sys.strain_limits.max_violation(x),
+            tet_volume: self.sys.tet_volumes.max_violation(x),
+            surface_volume: self.sys.surface_volumes.max_violation(x),
+            attachment: self.sys.attachments.max_violation(x),
+            plane: self.sys.planes.max_violation(x, &self.sys.nodes.inv_masses),
+        }
+    }
+
+    /// Where the spring pass stands against its explicit stability bounds at the
+    /// current settings.
+    #[must_use]
+    pub fn stability(&self) -> Stability {
+        let dt = self.settings.substep_dt();
+        let (sp, w) = (&self.sys.springs, &self.sys.nodes.inv_masses);
+        let mut s = Stability::default();
+        for k in 0..sp.len() {
+            let ws = w[sp.a[k] as usize] + w[sp.b[k] as usize];
+            s.elastic = s
+                .elastic
+                .max(dt * dt * (sp.k2[k] + sp.maxwell_stiffness[k]) * ws / 4.0);
+            s.dashpot = s.dashpot.max(dt * sp.b1[k] * ws / 2.0);
+        }
+        s
+    }
+}
