@@ -35,6 +35,7 @@
 pub mod builder;
 pub mod constraints;
 pub mod data;
+pub mod experiments;
 pub mod geometry;
 pub mod material;
 pub mod solver;
@@ -44,5 +45,5 @@ pub use builder::{BodyId, BuildError, BuildReport, SceneBuilder};
 pub use data::{NodeId, NodeKind};
 pub use glam;
 pub use material::{Material, StrainLimit};
-pub use solver::SolverSettings;
+pub use solver::{Dashpot, SolverSettings};
 pub use world::{World, WorldError};

@@ -97,6 +97,24 @@ pub enum WorldError {
         /// Attachment count.
         count: usize,
     },
+    /// A slice of the wrong length.
+    #[error("{what}: expected {expected} entries, got {got}")]
+    WrongLength {
+        /// What was given.
+        what: &'static str,
+        /// Expected length.
+        expected: usize,
+        /// Given length.
+        got: usize,
+    },
+    /// No such plane.
+    #[error("plane {plane} does not exist (the world has {count})")]
+    NoSuchPlane {
+        /// The plane.
+        plane: usize,
+        /// Plane count.
+        count: usize,
+    },
     /// A non-finite vector was given.
     #[error("{what} must be finite")]
     NonFinite {
@@ -130,7 +148,8 @@ pub struct Violations {
 pub struct Stability {
     /// `max Δt² k2 (w_i + w_j) / 4` over springs.
     pub elastic: f32,
-    /// `max Δt b1 (w_i + w_j) / 2` over springs.
+    /// `max Δt b1 (w_i + w_j) / 2` over springs (explicit dashpot mode only; the
+    /// implicit mode has no bound and reports 0).
     pub dashpot: f32,
 }
 
@@ -342,6 +361,47 @@ impl World {
             a.start_targets[k] = a.targets[k];
         }
         self.sys.plan.attachments = a.active.iter().any(|&x| x);
+        Ok(())
+    }
+
+    /// Place every node at `positions` (m) with zero velocity: a prescribed
+    /// displacement of the whole scene (or a restored state). Pinned nodes move too.
+    ///
+    /// # Errors
+    /// Wrong length or a non-finite position; nothing is changed then.
+    pub fn set_positions(&mut self, positions: &[Vec3]) -> Result<(), WorldError> {
+        let n = self.sys.nodes.len();
+        if positions.len() != n {
+            return Err(WorldError::WrongLength { what: "positions", expected: n, got: positions.len() });
+        }
+        if !positions.iter().all(|p| p.is_finite()) {
+            return Err(WorldError::NonFinite { what: "positions" });
+        }
+        let nodes = &mut self.sys.nodes;
+        nodes.positions.copy_from_slice(positions);
+        nodes.prev_positions.copy_from_slice(positions);
+        nodes.velocities.fill(Vec3::ZERO);
+        for (k, &i) in self.sys.kinematic_nodes.iter().enumerate() {
+            self.sys.kinematic_targets[k] = positions[i as usize];
+        }
+        Ok(())
+    }
+
+    /// Move plane `p` to `normal · x = offset` (m); it takes effect from the next
+    /// step (a moving press).
+    ///
+    /// # Errors
+    /// Unknown plane or non-finite offset.
+    pub fn set_plane_offset(&mut self, p: usize, offset: f32) -> Result<(), WorldError> {
+        if !offset.is_finite() {
+            return Err(WorldError::NonFinite { what: "plane offset" });
+        }
+        let planes = &mut self.sys.planes;
+        let count = planes.len();
+        *planes
+            .offsets
+            .get_mut(p)
+            .ok_or(WorldError::NoSuchPlane { plane: p, count })? = offset;
         Ok(())
     }
 

@@ -99,10 +99,17 @@ pub struct SpringParams<'a> {
 }
 
 /// Spring force on the spring's first node (N) and the spring's extension (m), from
-/// packed positions `x` and velocities `v`. A zero-length spring gives zero force.
+/// packed positions `x` and velocities `v`; the dashpot term is included when
+/// `dashpot` is true. A zero-length spring gives zero force.
 #[inline]
 #[must_use]
-pub fn spring_force(x: &[f32], v: &[f32], p: &SpringParams<'_>, s: usize) -> ([f32; 3], f32) {
+pub fn spring_force(
+    x: &[f32],
+    v: &[f32],
+    p: &SpringParams<'_>,
+    s: usize,
+    dashpot: bool,
+) -> ([f32; 3], f32) {
     let (i, j) = (p.a[s] as usize, p.b[s] as usize);
     let (xi, xj) = (load3(x, i), load3(x, j));
     let d = [xj[0] - xi[0], xj[1] - xi[1], xj[2] - xi[2]];
@@ -111,18 +118,22 @@ pub fn spring_force(x: &[f32], v: &[f32], p: &SpringParams<'_>, s: usize) -> ([f
         return ([0.0; 3], -p.rest[s]);
     }
     let n = [d[0] / l, d[1] / l, d[2] / l];
-    let (vi, vj) = (load3(v, i), load3(v, j));
-    let rate = (vj[0] - vi[0]) * n[0] + (vj[1] - vi[1]) * n[1] + (vj[2] - vi[2]) * n[2];
     let e = l - p.rest[s];
-    let f = elastic_force(e, p.k1[s], p.k2[s]) + p.b1[s] * rate;
+    let mut f = elastic_force(e, p.k1[s], p.k2[s]);
+    if dashpot {
+        let (vi, vj) = (load3(v, i), load3(v, j));
+        let rate = (vj[0] - vi[0]) * n[0] + (vj[1] - vi[1]) * n[1] + (vj[2] - vi[2]) * n[2];
+        f += p.b1[s] * rate;
+    }
     ([f * n[0], f * n[1], f * n[2]], e)
 }
 
 /// Accumulate every spring's force into `f` (packed per node, N): node `a` gets `+F`,
-/// node `b` gets `−F`. Serial scatter in spring order, hence deterministic.
-pub fn spring_forces(x: &[f32], v: &[f32], p: &SpringParams<'_>, f: &mut [f32]) {
+/// node `b` gets `−F`; the dashpot is included when `dashpot` is true (the explicit
+/// dashpot mode). Serial scatter in spring order, hence deterministic.
+pub fn spring_forces(x: &[f32], v: &[f32], p: &SpringParams<'_>, dashpot: bool, f: &mut [f32]) {
     for s in 0..p.a.len() {
-        let (fs, _) = spring_force(x, v, p, s);
+        let (fs, _) = spring_force(x, v, p, s, dashpot);
         add3(f, p.a[s] as usize, fs);
         add3(f, p.b[s] as usize, [-fs[0], -fs[1], -fs[2]]);
     }
@@ -176,33 +187,65 @@ pub fn maxwell_forces(
     }
 }
 
-/// Prediction of XPBD with implicit node damping, for every node.
+/// Velocity prediction with implicit node damping, for every node.
 ///
 /// For node `i` with inverse mass `w` (1/kg), damping `b0` (N·s/m), force `f` (N) and
 /// acceleration field `g` (m/s², applied to nodes with `w > 0` only):
-/// `v ← (v + dt (g + w f)) / (1 + dt w b0)`, then `x_prev ← x`, `x ← x + dt v`.
-/// Nodes with `w = 0` keep their velocity and position here (pinned or kinematic; the
-/// caller moves kinematic nodes), but `x_prev` is still set.
-#[allow(clippy::too_many_arguments)]
-pub fn predict(
-    x: &mut [f32],
-    x_prev: &mut [f32],
-    v: &mut [f32],
-    w: &[f32],
-    b0: &[f32],
-    f: &[f32],
-    g: [f32; 3],
-    dt: f32,
-) {
+/// `v ← (v + dt (g + w f)) / (1 + dt w b0)` (backward Euler in the damping term, so
+/// stable for any `b0`). Nodes with `w = 0` keep their velocity.
+pub fn predict_velocities(v: &mut [f32], w: &[f32], b0: &[f32], f: &[f32], g: [f32; 3], dt: f32) {
     for i in 0..w.len() {
         let wi = w[i];
-        for c in 0..3 {
-            let k = 3 * i + c;
-            x_prev[k] = x[k];
-            if wi > 0.0 {
-                let vn = (v[k] + dt * (g[c] + wi * f[k])) / (1.0 + dt * wi * b0[i]);
-                v[k] = vn;
-                x[k] += dt * vn;
+        if wi > 0.0 {
+            let den = 1.0 / (1.0 + dt * wi * b0[i]);
+            for c in 0..3 {
+                let k = 3 * i + c;
+                v[k] = (v[k] + dt * (g[c] + wi * f[k])) * den;
+            }
+        }
+    }
+}
+
+/// Implicit spring dashpots: one Gauss–Seidel sweep over the springs on velocities.
+///
+/// For a spring with unit direction `n`, rate `r = (v_j − v_i)·n` and inverse masses
+/// `w_i, w_j`, backward Euler on the dashpot alone gives the new rate
+/// `r' = r / (1 + dt b1 (w_i + w_j))`, reached by the impulse `p = dt b1 r'`:
+/// `v_i += w_i p n`, `v_j −= w_j p n`. Each update shrinks the spring's rate, so the
+/// sweep is stable for any `b1` and `dt`.
+pub fn damp_springs(x: &[f32], v: &mut [f32], w: &[f32], p: &SpringParams<'_>, dt: f32) {
+    for s in 0..p.a.len() {
+        let b1 = p.b1[s];
+        if b1 <= 0.0 {
+            continue;
+        }
+        let (i, j) = (p.a[s] as usize, p.b[s] as usize);
+        let ws = w[i] + w[j];
+        if ws <= 0.0 {
+            continue;
+        }
+        let (xi, xj) = (load3(x, i), load3(x, j));
+        let d = [xj[0] - xi[0], xj[1] - xi[1], xj[2] - xi[2]];
+        let l = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+        if l <= f32::MIN_POSITIVE {
+            continue;
+        }
+        let n = [d[0] / l, d[1] / l, d[2] / l];
+        let (vi, vj) = (load3(v, i), load3(v, j));
+        let r = (vj[0] - vi[0]) * n[0] + (vj[1] - vi[1]) * n[1] + (vj[2] - vi[2]) * n[2];
+        let imp = dt * b1 * r / (1.0 + dt * b1 * ws);
+        add3(v, i, [w[i] * imp * n[0], w[i] * imp * n[1], w[i] * imp * n[2]]);
+        add3(v, j, [-w[j] * imp * n[0], -w[j] * imp * n[1], -w[j] * imp * n[2]]);
+    }
+}
+
+/// Position prediction: `x_prev ← x`, then `x ← x + dt v` for nodes with `w > 0`.
+pub fn predict_positions(x: &mut [f32], x_prev: &mut [f32], v: &[f32], w: &[f32], dt: f32) {
+    x_prev.copy_from_slice(x);
+    for i in 0..w.len() {
+        if w[i] > 0.0 {
+            for c in 0..3 {
+                x[3 * i + c] += dt * v[3 * i + c];
             }
         }
     }

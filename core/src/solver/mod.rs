@@ -7,5 +7,5 @@
 mod settings;
 mod step;
 
-pub use settings::{SettingsError, SolverSettings};
+pub use settings::{Dashpot, SettingsError, SolverSettings};
 pub use step::{StepPlan, System};

@@ -2,6 +2,18 @@
 
 use glam::Vec3;
 
+/// How the spring dashpots `b1` are integrated.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Dashpot {
+    /// Backward Euler on the dashpot, applied to velocities after the prediction (one
+    /// Gauss–Seidel sweep over springs): stable for any `b1` and Δt.
+    #[default]
+    Implicit,
+    /// The dashpot force `b1 ė` inside the explicit spring force, as in the seed. Only
+    /// stable while `Δt b1 (w_i + w_j) < 2`.
+    Explicit,
+}
+
 /// How a frame is advanced.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SolverSettings {
@@ -14,6 +26,8 @@ pub struct SolverSettings {
     pub iterations: u32,
     /// Gravity (m/s²) applied to every dynamic node.
     pub gravity: Vec3,
+    /// How spring dashpots are integrated.
+    pub dashpot: Dashpot,
 }
 
 impl Default for SolverSettings {
@@ -23,6 +37,7 @@ impl Default for SolverSettings {
             substeps: 8,
             iterations: 4,
             gravity: Vec3::new(0.0, 0.0, -9.81),
+            dashpot: Dashpot::Implicit,
         }
     }
 }

@@ -3,14 +3,17 @@
 //! Per substep of length Δt = frame_dt / substeps:
 //! 1. spring forces `f_s` (and Maxwell branches) at the substep's start;
 //! 2. prediction with implicit node damping
-//!    `v ← (v + Δt (g + w (f_s + f_ext))) / (1 + Δt w b0)`, `x ← x + Δt v`;
+//!    `v ← (v + Δt (g + w (f_s + f_ext))) / (1 + Δt w b0)`; in the default
+//!    [`Dashpot::Implicit`] mode the spring dashpots `b1` then act on the velocities by
+//!    backward Euler (one Gauss–Seidel sweep, stable for any `b1`) instead of inside
+//!    `f_s`; then `x ← x + Δt v`;
 //!    kinematic nodes and attachment targets move to their substep positions;
 //! 3. every λ set to zero, then `iterations` Gauss–Seidel sweeps over the constraint
 //!    kinds the scene holds (strain limits, tet volumes, surface volumes,
 //!    attachments, planes last so contacts win);
 //! 4. `v ← (x − x_prev) / Δt`.
 
-use super::SolverSettings;
+use super::{Dashpot, SolverSettings};
 use crate::constraints::{
     Attachments, Planes, StrainLimits, SubstepCtx, SurfaceVolumes, TetVolumes,
 };
@@ -98,6 +101,7 @@ impl System {
             }
         }
         let g = settings.gravity.to_array();
+        let explicit = settings.dashpot == Dashpot::Explicit;
         for s in 0..n_sub {
             self.forces.fill(Vec3::ZERO);
             {
@@ -105,7 +109,7 @@ impl System {
                 let f = bytemuck::cast_slice_mut::<Vec3, f32>(&mut self.forces);
                 if plan.springs {
                     let v = bytemuck::cast_slice::<Vec3, f32>(&self.nodes.velocities);
-                    viscera_simd::spring_forces(x, v, &self.springs.params(), f);
+                    viscera_simd::spring_forces(x, v, &self.springs.params(), explicit, f);
                 }
                 if plan.maxwell {
                     let sp = &mut self.springs;
@@ -128,14 +132,28 @@ impl System {
                 }
             }
             let nodes = &mut self.nodes;
-            viscera_simd::predict(
-                bytemuck::cast_slice_mut(&mut nodes.positions),
-                bytemuck::cast_slice_mut(&mut nodes.prev_positions),
+            viscera_simd::predict_velocities(
                 bytemuck::cast_slice_mut(&mut nodes.velocities),
                 &nodes.inv_masses,
                 &nodes.damping,
                 bytemuck::cast_slice(&self.forces),
                 g,
+                dt,
+            );
+            if plan.springs && !explicit {
+                viscera_simd::damp_springs(
+                    bytemuck::cast_slice(&nodes.positions),
+                    bytemuck::cast_slice_mut(&mut nodes.velocities),
+                    &nodes.inv_masses,
+                    &self.springs.params(),
+                    dt,
+                );
+            }
+            viscera_simd::predict_positions(
+                bytemuck::cast_slice_mut(&mut nodes.positions),
+                bytemuck::cast_slice_mut(&mut nodes.prev_positions),
+                bytemuck::cast_slice(&nodes.velocities),
+                &nodes.inv_masses,
                 dt,
             );
             if plan.kinematic {
@@ -227,7 +245,7 @@ impl System {
             let xf = bytemuck::cast_slice::<Vec3, f32>(x);
             let vf = bytemuck::cast_slice::<Vec3, f32>(&self.nodes.velocities);
             let of = bytemuck::cast_slice_mut::<Vec3, f32>(out);
-            viscera_simd::spring_forces(xf, vf, &self.springs.params(), of);
+            viscera_simd::spring_forces(xf, vf, &self.springs.params(), true, of);
         }
         let sp = &self.springs;
         for s in 0..sp.len() {

@@ -1,0 +1,278 @@
+//! The cube experiments: nonlinearity, creep and stress relaxation.
+//!
+//! A 60 mm cube of 6 × 6 × 6 cells (each split into six tets), bottom face pinned, the
+//! test point the centre node of the top face. Gravity is off: the tests isolate the
+//! material's response to the load at the test point.
+//!
+//! The seed gives `k1 = 0.25, k2 = 10, b0 = 2, b1 = 1000` without units. The SI values
+//! chosen here ([`cube_material`]) keep the seed's shapes: `k2 = 50 N/m` on 10 mm
+//! edges is an effective modulus of a few kPa (soft tissue), and `k1` puts the
+//! cubic-to-linear threshold at `e* = 4 mm`, inside the 20 mm stroke, so the curve is
+//! visibly cubic first and linear after.
+
+use super::{interp, Experiment, Param, Series};
+use crate::geometry::procedural::{box_node_index, box_tets};
+use crate::material::{Material, StrainLimit};
+use crate::solver::SolverSettings;
+use crate::{NodeId, SceneBuilder, World};
+use glam::Vec3;
+
+/// Cube edge (m).
+pub const CUBE_EDGE: f32 = 0.06;
+/// Cells per cube edge.
+pub const CUBE_CELLS: u32 = 6;
+
+/// The cube experiments' material with dashpot `b1` (N·s/m): 1000 kg/m³,
+/// `k2 = 50 N/m`, `e* = 4 mm` (`k1 = k2 / (3 e*²) ≈ 1.04e6 N/m³`), `b0 = 0.02 N·s/m`,
+/// strain limits ±50 %, tet volumes with bulk modulus 50 kPa.
+#[must_use]
+pub fn cube_material(b1: f32) -> Material {
+    let k2 = 50.0;
+    let e_star: f32 = 0.004;
+    Material {
+        density: 1000.0,
+        thickness: 0.002,
+        springs: true,
+        k1: k2 / (3.0 * e_star * e_star),
+        k2,
+        b1,
+        b0: 0.02,
+        maxwell_stiffness: 0.0,
+        maxwell_viscosity: 1.0,
+        strain_limit: Some(StrainLimit {
+            max_stretch: 0.5,
+            max_compression: 0.5,
+            compliance: 1.0 / (10.0 * k2),
+        }),
+        volume_compliance: Some(1.0 / 50.0e3),
+        pressure: 1.0,
+        constraint_damping: 0.0,
+    }
+}
+
+/// Settings of the cube experiments: 60 frames per second, 16 substeps, 4 iterations,
+/// no gravity.
+#[must_use]
+pub fn cube_settings() -> SolverSettings {
+    SolverSettings {
+        frame_dt: 1.0 / 60.0,
+        substeps: 16,
+        iterations: 4,
+        gravity: Vec3::ZERO,
+        ..SolverSettings::default()
+    }
+}
+
+/// The cube scene: bottom face (z = 0) pinned; returns the world and the test node.
+/// With `kinematic_test_point` the test node is driven by the caller.
+///
+/// # Panics
+/// Never for the fixed mesh it builds (the build is checked by the tests).
+#[must_use]
+pub fn cube_scene(material: &Material, settings: SolverSettings, kinematic_test_point: bool) -> (World, NodeId) {
+    let h = CUBE_EDGE / 2.0;
+    let mesh = box_tets(Vec3::new(-h, -h, 0.0), Vec3::splat(CUBE_EDGE), [CUBE_CELLS; 3]);
+    let c = CUBE_CELLS;
+    let test = box_node_index([c; 3], c / 2, c / 2, c);
+    let mut scene = SceneBuilder::new();
+    let cube = scene.solid("cube", &mesh, material);
+    scene.pin_where(cube, |p| p.z < 1e-6);
+    if kinematic_test_point {
+        scene.kinematic(cube, &[test]);
+    }
+    scene.settings(settings);
+    let (world, _) = scene.build().expect("the cube scene is valid");
+    (world, NodeId(test))
+}
+
+fn steps_for(seconds: f64, settings: &SolverSettings) -> usize {
+    (seconds / f64::from(settings.frame_dt)).round() as usize
+}
+
+/// Drive the test point down at constant speed to 20 mm, at three speeds; the force the
+/// driver applies against the displacement.
+#[must_use]
+pub fn nonlinearity() -> Experiment {
+    let speeds = [0.01, 0.02, 0.04];
+    let stroke = 0.020;
+    let mut ex = Experiment {
+        name: "nonlinearity",
+        ..Experiment::default()
+    };
+    let settings = cube_settings();
+    let material = cube_material(0.5);
+    let mut curves = Vec::new();
+    for &speed in &speeds {
+        let (mut world, test) = cube_scene(&material, settings, true);
+        let x0 = world.positions()[test.0 as usize];
+        let (mut disp, mut force) = (vec![0.0], vec![0.0]);
+        let frames = steps_for(stroke / speed, &settings);
+        for f in 1..=frames {
+            let d = (speed * f as f64 * f64::from(settings.frame_dt)).min(stroke);
+            world
+                .set_kinematic_target(test, x0 - Vec3::Z * d as f32)
+                .expect("test node is kinematic");
+            world.step();
+            disp.push(d);
+            force.push(-f64::from(world.reaction_force(&[test]).z));
+        }
+        curves.push((disp.clone(), force.clone()));
+        ex.series.push(Series {
+            params: vec![("speed", Param::Num(speed))],
+            columns: vec![("displacement", disp), ("force", force)],
+        });
+    }
+    // Checks on the slowest curve, and across speeds.
+    let slope = |c: &(Vec<f64>, Vec<f64>), a: f64, b: f64| {
+        (interp(&c.0, &c.1, b) - interp(&c.0, &c.1, a)) / (b - a)
+    };
+    let (d, f) = &curves[0];
+    let mono = curves.iter().all(|(_, f)| f.windows(2).all(|w| w[1] >= w[0] - 1e-9));
+    ex.check("force grows monotonically", mono, format!("{} curves", curves.len()));
+    let s_small = slope(&curves[0], 0.004, 0.005);
+    let s_mid = slope(&curves[0], 0.010, 0.015);
+    ex.check(
+        "convex at small displacement",
+        s_small < s_mid,
+        format!("slope 4-5 mm = {s_small:.3} N/m < slope 10-15 mm = {s_mid:.3} N/m"),
+    );
+    let at = |k: usize, x: f64| interp(&curves[k].0, &curves[k].1, x);
+    let faster = (1..speeds.len()).all(|k| at(k, 0.005) > at(k - 1, 0.005) && at(k, 0.010) > at(k - 1, 0.010));
+    ex.check(
+        "faster drive needs more force",
+        faster,
+        format!(
+            "force at 5 mm: {}; at 10 mm: {}",
+            (0..speeds.len()).map(|k| format!("{:.4} N", at(k, 0.005))).collect::<Vec<_>>().join(" < "),
+            (0..speeds.len()).map(|k| format!("{:.4} N", at(k, 0.010))).collect::<Vec<_>>().join(" < ")
+        ),
+    );
+    ex.summary = vec![
+        ("force_at_20mm_slowest".into(), *f.last().unwrap_or(&0.0)),
+        ("force_at_20mm_fastest".into(), *curves[speeds.len() - 1].1.last().unwrap_or(&0.0)),
+        ("slope_4_5mm".into(), s_small),
+        ("slope_10_15mm".into(), s_mid),
+        ("max_displacement".into(), *d.last().unwrap_or(&0.0)),
+    ];
+    ex
+}
+
+/// Constant downward force on the test point for several `b1`; displacement over time.
+#[must_use]
+pub fn creep() -> Experiment {
+    let b1s = [5.0_f32, 10.0, 20.0];
+    let load = 0.15_f32;
+    let duration = 3.0;
+    let mut ex = Experiment {
+        name: "creep",
+        ..Experiment::default()
+    };
+    let settings = cube_settings();
+    let mut finals = Vec::new();
+    let mut early = Vec::new();
+    let mut settled = true;
+    let mut details = Vec::new();
+    for &b1 in &b1s {
+        let (mut world, test) = cube_scene(&cube_material(b1), settings, false);
+        let z0 = world.positions()[test.0 as usize].z;
+        world.set_external_force(test, Vec3::new(0.0, 0.0, -load)).expect("node exists");
+        let (mut time, mut disp) = (vec![0.0], vec![0.0]);
+        for _ in 0..steps_for(duration, &settings) {
+            world.step();
+            time.push(world.time());
+            disp.push(f64::from(z0 - world.positions()[test.0 as usize].z));
+        }
+        let last = *disp.last().unwrap_or(&0.0);
+        let at90 = interp(&time, &disp, 0.9 * duration);
+        let change = (last - at90).abs() / last.abs().max(1e-12);
+        settled &= change < 0.02;
+        details.push(format!("b1 = {b1}: last-10% change {:.2}%", 100.0 * change));
+        finals.push(last);
+        early.push(interp(&time, &disp, 0.1));
+        ex.series.push(Series {
+            params: vec![("b1", Param::Num(f64::from(b1)))],
+            columns: vec![("time", time), ("displacement", disp)],
+        });
+    }
+    ex.check("displacement settles", settled, details.join("; "));
+    let ordered = early.windows(2).all(|w| w[1] < w[0]);
+    ex.check(
+        "larger b1 creeps slower",
+        ordered,
+        format!("displacement at 0.1 s: {:?} mm", early.iter().map(|d| (d * 1e4).round() / 10.0).collect::<Vec<_>>()),
+    );
+    let (lo, hi) = finals.iter().fold((f64::MAX, f64::MIN), |(a, b), &x| (a.min(x), b.max(x)));
+    let spread = (hi - lo) / hi.abs().max(1e-12);
+    ex.check(
+        "settled displacements agree",
+        spread < 0.05,
+        format!("spread {:.2}% (settled {:.3}..{:.3} mm)", 100.0 * spread, lo * 1e3, hi * 1e3),
+    );
+    ex.summary = vec![
+        ("load".into(), f64::from(load)),
+        ("settled_displacement".into(), hi),
+        ("settled_spread".into(), spread),
+    ];
+    for (k, b1) in b1s.iter().enumerate() {
+        ex.summary.push((format!("displacement_at_0.1s_b1_{b1}"), early[k]));
+    }
+    ex
+}
+
+/// Drive the test point to 20 mm over 0.5 s, hold 2 s; reaction force over time for
+/// several `b1`.
+#[must_use]
+pub fn relaxation() -> Experiment {
+    let b1s = [5.0_f32, 10.0, 20.0];
+    let stroke = 0.020_f64;
+    let (ramp, hold) = (0.5, 2.0);
+    let mut ex = Experiment {
+        name: "relaxation",
+        ..Experiment::default()
+    };
+    let settings = cube_settings();
+    let mut decays = true;
+    let mut halves = Vec::new();
+    let mut details = Vec::new();
+    for &b1 in &b1s {
+        let (mut world, test) = cube_scene(&cube_material(b1), settings, true);
+        let x0 = world.positions()[test.0 as usize];
+        let (mut time, mut force) = (vec![0.0], vec![0.0]);
+        for _ in 0..steps_for(ramp + hold, &settings) {
+            let t = world.time() + f64::from(settings.frame_dt);
+            let d = stroke * (t / ramp).min(1.0);
+            world
+                .set_kinematic_target(test, x0 - Vec3::Z * d as f32)
+                .expect("test node is kinematic");
+            world.step();
+            time.push(world.time());
+            force.push(-f64::from(world.reaction_force(&[test]).z));
+        }
+        let f_hold = interp(&time, &force, ramp);
+        let f_end = *force.last().unwrap_or(&0.0);
+        decays &= f_end < 0.9 * f_hold;
+        // Time to lose half of the decaying part.
+        let half = f_end + 0.5 * (f_hold - f_end);
+        let t_half = time
+            .iter()
+            .zip(&force)
+            .find(|(t, f)| **t > ramp && **f <= half)
+            .map_or(f64::NAN, |(t, _)| t - ramp);
+        details.push(format!(
+            "b1 = {b1}: hold start {f_hold:.4} N, end {f_end:.4} N ({:.1}%), half-decay {t_half:.3} s",
+            100.0 * f_end / f_hold
+        ));
+        halves.push(t_half);
+        ex.series.push(Series {
+            params: vec![("b1", Param::Num(f64::from(b1)))],
+            columns: vec![("time", time), ("force", force)],
+        });
+    }
+    ex.check("force decays during the hold", decays, details.join("; "));
+    let slower = halves.windows(2).all(|w| w[1] > w[0]);
+    ex.check("decay slower for larger b1", slower, format!("half-decay times {halves:?} s"));
+    for (k, b1) in b1s.iter().enumerate() {
+        ex.summary.push((format!("half_decay_time_b1_{b1}"), halves[k]));
+    }
+    ex
+}
