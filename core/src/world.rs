@@ -512,13 +512,15 @@ impl World {
     pub fn stability(&self) -> Stability {
         let dt = self.settings.substep_dt();
         let (sp, w) = (&self.sys.springs, &self.sys.nodes.inv_masses);
+        let explicit = self.settings.dashpot == crate::solver::Dashpot::Explicit;
         let mut s = Stability::default();
         for k in 0..sp.len() {
             let ws = w[sp.a[k] as usize] + w[sp.b[k] as usize];
-            s.elastic = s
-                .elastic
-                .max(dt * dt * (sp.k2[k] + sp.maxwell_stiffness[k]) * ws / 4.0);
-            s.dashpot = s.dashpot.max(dt * sp.b1[k] * ws / 2.0);
+            let k_max = sp.k2[k] + sp.maxwell_stiffness[k];
+            s.elastic = s.elastic.max(dt * dt * k_max * ws / 4.0);
+            if explicit {
+                s.dashpot = s.dashpot.max(dt * sp.b1[k] * ws / 2.0);
+            }
         }
         s
     }

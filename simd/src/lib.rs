@@ -206,24 +206,21 @@ pub fn predict_velocities(v: &mut [f32], w: &[f32], b0: &[f32], f: &[f32], g: [f
     }
 }
 
-/// Implicit spring dashpots: one Gauss–Seidel sweep over the springs on velocities.
+/// The dashpot operator of the implicit dashpot solve: `out += D(u)` with
 ///
-/// For a spring with unit direction `n`, rate `r = (v_j − v_i)·n` and inverse masses
-/// `w_i, w_j`, backward Euler on the dashpot alone gives the new rate
-/// `r' = r / (1 + dt b1 (w_i + w_j))`, reached by the impulse `p = dt b1 r'`:
-/// `v_i += w_i p n`, `v_j −= w_j p n`. Each update shrinks the spring's rate, so the
-/// sweep is stable for any `b1` and `dt`.
-pub fn damp_springs(x: &[f32], v: &mut [f32], w: &[f32], p: &SpringParams<'_>, dt: f32) {
+/// ```text
+/// ė = (u_j − u_i) · n,   D_i = −dt b1 ė n,   D_j = +dt b1 ė n
+/// ```
+///
+/// for every spring (`n` the unit direction at positions `x`). `D` is symmetric and
+/// positive semi-definite (`uᵀ D u = Σ dt b1 ė² ≥ 0`), so `M + D` is positive definite.
+pub fn dashpot_apply(x: &[f32], u: &[f32], p: &SpringParams<'_>, dt: f32, out: &mut [f32]) {
     for s in 0..p.a.len() {
         let b1 = p.b1[s];
         if b1 <= 0.0 {
             continue;
         }
         let (i, j) = (p.a[s] as usize, p.b[s] as usize);
-        let ws = w[i] + w[j];
-        if ws <= 0.0 {
-            continue;
-        }
         let (xi, xj) = (load3(x, i), load3(x, j));
         let d = [xj[0] - xi[0], xj[1] - xi[1], xj[2] - xi[2]];
         let l = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
@@ -231,11 +228,11 @@ pub fn damp_springs(x: &[f32], v: &mut [f32], w: &[f32], p: &SpringParams<'_>, d
             continue;
         }
         let n = [d[0] / l, d[1] / l, d[2] / l];
-        let (vi, vj) = (load3(v, i), load3(v, j));
-        let r = (vj[0] - vi[0]) * n[0] + (vj[1] - vi[1]) * n[1] + (vj[2] - vi[2]) * n[2];
-        let imp = dt * b1 * r / (1.0 + dt * b1 * ws);
-        add3(v, i, [w[i] * imp * n[0], w[i] * imp * n[1], w[i] * imp * n[2]]);
-        add3(v, j, [-w[j] * imp * n[0], -w[j] * imp * n[1], -w[j] * imp * n[2]]);
+        let (ui, uj) = (load3(u, i), load3(u, j));
+        let rate = (uj[0] - ui[0]) * n[0] + (uj[1] - ui[1]) * n[1] + (uj[2] - ui[2]) * n[2];
+        let c = dt * b1 * rate;
+        add3(out, i, [-c * n[0], -c * n[1], -c * n[2]]);
+        add3(out, j, [c * n[0], c * n[1], c * n[2]]);
     }
 }
 

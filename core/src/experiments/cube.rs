@@ -160,7 +160,7 @@ pub fn nonlinearity() -> Experiment {
 /// Constant downward force on the test point for several `b1`; displacement over time.
 #[must_use]
 pub fn creep() -> Experiment {
-    let b1s = [5.0_f32, 10.0, 20.0];
+    let b1s = [0.3_f32, 1.0, 3.0];
     let load = 0.15_f32;
     let duration = 3.0;
     let mut ex = Experiment {
@@ -223,7 +223,7 @@ pub fn creep() -> Experiment {
 /// several `b1`.
 #[must_use]
 pub fn relaxation() -> Experiment {
-    let b1s = [5.0_f32, 10.0, 20.0];
+    let b1s = [1.0_f32, 3.0, 10.0];
     let stroke = 0.020_f64;
     let (ramp, hold) = (0.5, 2.0);
     let mut ex = Experiment {
@@ -251,15 +251,21 @@ pub fn relaxation() -> Experiment {
         let f_hold = interp(&time, &force, ramp);
         let f_end = *force.last().unwrap_or(&0.0);
         decays &= f_end < 0.9 * f_hold;
-        // Time to lose half of the decaying part.
-        let half = f_end + 0.5 * (f_hold - f_end);
+        // The dashpots unload at once when the driver stops (their rate drops with it);
+        // what follows is the relaxation proper, the interior flowing to rest. Its
+        // half-time is measured from the first sample of the hold.
+        let half_frame = 0.5 * f64::from(settings.frame_dt);
+        let first = time.iter().position(|t| *t > ramp + half_frame).unwrap_or(time.len() - 1);
+        let f_first = force[first];
+        let half = f_end + 0.5 * (f_first - f_end);
         let t_half = time
             .iter()
             .zip(&force)
-            .find(|(t, f)| **t > ramp && **f <= half)
-            .map_or(f64::NAN, |(t, _)| t - ramp);
+            .skip(first)
+            .find(|(_, f)| **f <= half)
+            .map_or(f64::NAN, |(t, _)| t - time[first]);
         details.push(format!(
-            "b1 = {b1}: hold start {f_hold:.4} N, end {f_end:.4} N ({:.1}%), half-decay {t_half:.3} s",
+            "b1 = {b1}: at hold start {f_hold:.4} N, first hold frame {f_first:.4} N, end {f_end:.4} N ({:.1}% of hold start), relaxation half-time {t_half:.3} s",
             100.0 * f_end / f_hold
         ));
         halves.push(t_half);

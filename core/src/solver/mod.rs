@@ -4,6 +4,7 @@
 //! arena per constraint kind. A [`StepPlan`] records which stages the system needs, so a
 //! stage a scene does not use is never entered.
 
+pub mod dashpot;
 mod settings;
 mod step;
 

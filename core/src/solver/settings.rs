@@ -5,8 +5,8 @@ use glam::Vec3;
 /// How the spring dashpots `b1` are integrated.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Dashpot {
-    /// Backward Euler on the dashpot, applied to velocities after the prediction (one
-    /// Gauss–Seidel sweep over springs): stable for any `b1` and Δt.
+    /// Backward Euler on the dashpots over each substep, solved by conjugate gradients
+    /// (see [`crate::solver::dashpot`]): stable for any `b1` and Δt.
     #[default]
     Implicit,
     /// The dashpot force `b1 ė` inside the explicit spring force, as in the seed. Only

@@ -2,11 +2,11 @@
 //!
 //! Per substep of length Δt = frame_dt / substeps:
 //! 1. spring forces `f_s` (and Maxwell branches) at the substep's start;
-//! 2. prediction with implicit node damping
-//!    `v ← (v + Δt (g + w (f_s + f_ext))) / (1 + Δt w b0)`; in the default
-//!    [`Dashpot::Implicit`] mode the spring dashpots `b1` then act on the velocities by
-//!    backward Euler (one Gauss–Seidel sweep, stable for any `b1`) instead of inside
-//!    `f_s`; then `x ← x + Δt v`;
+//! 2. in the [`Dashpot::Implicit`] mode, the spring dashpots `b1` act first on the
+//!    substep's starting velocities by backward Euler (a conjugate-gradient solve, see
+//!    [`super::dashpot`]) instead of inside `f_s`; then the prediction with
+//!    implicit node damping `v ← (v + Δt (g + w (f_s + f_ext))) / (1 + Δt w b0)` and
+//!    `x ← x + Δt v`;
 //!    kinematic nodes and attachment targets move to their substep positions;
 //! 3. every λ set to zero, then `iterations` Gauss–Seidel sweeps over the constraint
 //!    kinds the scene holds (strain limits, tet volumes, surface volumes,
@@ -27,6 +27,8 @@ pub struct StepPlan {
     pub springs: bool,
     /// Maxwell branch pass.
     pub maxwell: bool,
+    /// Spring dashpots (some spring has `b1 > 0`).
+    pub dashpots: bool,
     /// External forces present.
     pub external_forces: bool,
     /// Kinematic node interpolation.
@@ -70,6 +72,8 @@ pub struct System {
     pub forces: Vec<Vec3>,
     /// The stages to run.
     pub plan: StepPlan,
+    /// Scratch of the implicit dashpot solve.
+    pub dashpot: super::dashpot::DashpotScratch,
 }
 
 impl System {
@@ -78,6 +82,7 @@ impl System {
         self.plan = StepPlan {
             springs: !self.springs.is_empty(),
             maxwell: self.springs.has_maxwell(),
+            dashpots: self.springs.b1.iter().any(|&b| b > 0.0),
             external_forces: self.nodes.external_forces.iter().any(|f| *f != Vec3::ZERO),
             kinematic: !self.kinematic_nodes.is_empty(),
             strain_limits: !self.strain_limits.is_empty(),
@@ -87,6 +92,7 @@ impl System {
             planes: !self.planes.is_empty(),
         };
         self.forces.resize(self.nodes.len(), Vec3::ZERO);
+        self.dashpot.resize(self.nodes.len());
     }
 
     /// Advance one frame. Allocates nothing.
@@ -132,6 +138,17 @@ impl System {
                 }
             }
             let nodes = &mut self.nodes;
+            if plan.dashpots && !explicit {
+                super::dashpot::solve(
+                    bytemuck::cast_slice(&nodes.positions),
+                    bytemuck::cast_slice_mut(&mut nodes.velocities),
+                    &nodes.masses,
+                    &nodes.inv_masses,
+                    &self.springs.params(),
+                    dt,
+                    &mut self.dashpot,
+                );
+            }
             viscera_simd::predict_velocities(
                 bytemuck::cast_slice_mut(&mut nodes.velocities),
                 &nodes.inv_masses,
@@ -140,15 +157,6 @@ impl System {
                 g,
                 dt,
             );
-            if plan.springs && !explicit {
-                viscera_simd::damp_springs(
-                    bytemuck::cast_slice(&nodes.positions),
-                    bytemuck::cast_slice_mut(&mut nodes.velocities),
-                    &nodes.inv_masses,
-                    &self.springs.params(),
-                    dt,
-                );
-            }
             viscera_simd::predict_positions(
                 bytemuck::cast_slice_mut(&mut nodes.positions),
                 bytemuck::cast_slice_mut(&mut nodes.prev_positions),

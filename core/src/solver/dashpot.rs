@@ -1,0 +1,155 @@
+//! The implicit dashpot solve (the default [`Dashpot::Implicit`](super::Dashpot) mode).
+//!
+//! The spring dashpots `b1` are integrated by backward Euler over the substep, from
+//! the substep's starting velocities `vⁿ`:
+//!
+//! ```text
+//! (M + D) u = M vⁿ        D u: Σ_springs dt b1 ((u_j − u_i)·n) n  (with signs, see
+//!                          viscera_simd::dashpot_apply)
+//! ```
+//!
+//! restricted to the dynamic nodes; pinned and kinematic nodes keep their velocities,
+//! which enter the right-hand side. `M + D` is symmetric positive definite, so the
+//! system is solved by conjugate gradients with a Jacobi (mass plus dashpot diagonal)
+//! preconditioner, to a relative residual of [`TOLERANCE`] or [`MAX_ITERATIONS`]
+//! iterations. Unlike the explicit dashpot this is stable for any `b1` and Δt, and
+//! unlike a single relaxation sweep its damping does not saturate: a larger `b1` keeps
+//! slowing the flow, as the Kelvin–Voigt law says. Because it acts on the starting
+//! velocities, it vanishes at rest and never shifts an equilibrium. All buffers are
+//! preallocated; the solve allocates nothing.
+
+use viscera_simd::SpringParams;
+
+/// Relative residual at which the solve stops.
+pub const TOLERANCE: f32 = 1e-5;
+/// Most conjugate-gradient iterations per substep.
+pub const MAX_ITERATIONS: usize = 200;
+
+/// Scratch of the dashpot solve, one packed `x, y, z` entry per node.
+#[derive(Clone, Debug, Default)]
+pub struct DashpotScratch {
+    r: Vec<f32>,
+    z: Vec<f32>,
+    p: Vec<f32>,
+    ap: Vec<f32>,
+    diag: Vec<f32>,
+    /// Iterations used by the last solve.
+    pub last_iterations: usize,
+}
+
+impl DashpotScratch {
+    /// Size the buffers for `n` nodes.
+    pub fn resize(&mut self, n: usize) {
+        for v in [&mut self.r, &mut self.z, &mut self.p, &mut self.ap, &mut self.diag] {
+            v.resize(3 * n, 0.0);
+        }
+    }
+}
+
+/// Solve the dashpot step in place on the packed velocities `v`.
+pub fn solve(
+    x: &[f32],
+    v: &mut [f32],
+    masses: &[f32],
+    w: &[f32],
+    springs: &SpringParams<'_>,
+    dt: f32,
+    s: &mut DashpotScratch,
+) {
+    let n = w.len();
+    let dynamic = |k: usize| w[k / 3] > 0.0;
+    // Right-hand side: M vⁿ on dynamic rows, minus D applied to the fixed nodes'
+    // velocities.
+    s.p.fill(0.0);
+    for k in 0..3 * n {
+        if !dynamic(k) {
+            s.p[k] = v[k];
+        }
+    }
+    s.ap.fill(0.0);
+    viscera_simd::dashpot_apply(x, &s.p, springs, dt, &mut s.ap);
+    // Jacobi diagonal: m + Σ dt b1 n_c² over the node's springs.
+    for k in 0..3 * n {
+        s.diag[k] = masses[k / 3];
+    }
+    for sp in 0..springs.a.len() {
+        let (i, j) = (springs.a[sp] as usize, springs.b[sp] as usize);
+        let d = [x[3 * j] - x[3 * i], x[3 * j + 1] - x[3 * i + 1], x[3 * j + 2] - x[3 * i + 2]];
+        let l2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+        if l2 <= f32::MIN_POSITIVE {
+            continue;
+        }
+        let c = dt * springs.b1[sp] / l2;
+        for a in 0..3 {
+            s.diag[3 * i + a] += c * d[a] * d[a];
+            s.diag[3 * j + a] += c * d[a] * d[a];
+        }
+    }
+    // Initial guess u = vⁿ (dynamic rows); residual r = b − A u.
+    for k in 0..3 * n {
+        s.p[k] = if dynamic(k) { v[k] } else { 0.0 };
+    }
+    let mut bnorm2 = 0.0_f64;
+    for k in 0..3 * n {
+        if dynamic(k) {
+            let b = masses[k / 3] * v[k] - s.ap[k];
+            bnorm2 += f64::from(b) * f64::from(b);
+            s.r[k] = b;
+        } else {
+            s.r[k] = 0.0;
+        }
+    }
+    s.ap.fill(0.0);
+    viscera_simd::dashpot_apply(x, &s.p, springs, dt, &mut s.ap);
+    for k in 0..3 * n {
+        if dynamic(k) {
+            s.r[k] -= masses[k / 3] * s.p[k] + s.ap[k];
+        }
+    }
+    // u lives in v (dynamic rows); p is the search direction from here on.
+    let tol2 = f64::from(TOLERANCE) * f64::from(TOLERANCE) * bnorm2.max(f64::MIN_POSITIVE);
+    let mut rz = 0.0_f64;
+    for k in 0..3 * n {
+        s.z[k] = if dynamic(k) { s.r[k] / s.diag[k] } else { 0.0 };
+        s.p[k] = s.z[k];
+        rz += f64::from(s.r[k]) * f64::from(s.z[k]);
+    }
+    let mut it = 0;
+    while it < MAX_ITERATIONS {
+        let rr: f64 = s.r.iter().map(|&r| f64::from(r) * f64::from(r)).sum();
+        if rr <= tol2 {
+            break;
+        }
+        s.ap.fill(0.0);
+        viscera_simd::dashpot_apply(x, &s.p, springs, dt, &mut s.ap);
+        let mut pap = 0.0_f64;
+        for k in 0..3 * n {
+            if dynamic(k) {
+                s.ap[k] += masses[k / 3] * s.p[k];
+            } else {
+                s.ap[k] = 0.0;
+            }
+            pap += f64::from(s.p[k]) * f64::from(s.ap[k]);
+        }
+        if pap <= 0.0 {
+            break;
+        }
+        let alpha = (rz / pap) as f32;
+        let mut rz_new = 0.0_f64;
+        for k in 0..3 * n {
+            if dynamic(k) {
+                v[k] += alpha * s.p[k];
+                s.r[k] -= alpha * s.ap[k];
+                s.z[k] = s.r[k] / s.diag[k];
+                rz_new += f64::from(s.r[k]) * f64::from(s.z[k]);
+            }
+        }
+        let beta = (rz_new / rz.max(f64::MIN_POSITIVE)) as f32;
+        rz = rz_new;
+        for k in 0..3 * n {
+            s.p[k] = if dynamic(k) { s.z[k] + beta * s.p[k] } else { 0.0 };
+        }
+        it += 1;
+    }
+    s.last_iterations = it;
+}
