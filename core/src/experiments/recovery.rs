@@ -14,14 +14,18 @@ use crate::material::Material;
 use crate::SceneBuilder;
 use glam::Vec3;
 
-/// The recovery material: the cube material with `b1 = 0.05 N·s/m`, `b0 = 0.05 N·s/m`
-/// and `e* = 1 mm` (springs nearly linear, so the last millimetre of the way back is
-/// not left to the vanishing stiffness of the cubic range).
+/// The recovery material: the cube material with `b1 = 0.05 N·s/m`, `b0 = 0.02 N·s/m`
+/// and, unless `cubic`, linear springs (`k1 = 0`). The cubic range has no stiffness at
+/// rest, so with it the last millimetres of the way back are slow (the residual
+/// shrinks roughly like `t^-1/2`); the experiment reports that run's residual beside
+/// the checked linear one.
 #[must_use]
-pub fn recovery_material(constraints: bool) -> Material {
+pub fn recovery_material(constraints: bool, cubic: bool) -> Material {
     let mut m = cube_material(0.05);
-    m.b0 = 0.05;
-    m.k1 = m.k2 / (3.0 * 0.001 * 0.001);
+    m.b0 = 0.02;
+    if !cubic {
+        m.k1 = 0.0;
+    }
     if !constraints {
         m.strain_limit = None;
         m.volume_compliance = None;
@@ -29,11 +33,11 @@ pub fn recovery_material(constraints: bool) -> Material {
     m
 }
 
-fn run(constraints: bool) -> (Vec<f64>, Vec<f64>, f64) {
+fn run(constraints: bool, cubic: bool) -> (Vec<f64>, Vec<f64>, f64) {
     let h = CUBE_EDGE / 2.0;
     let mesh = box_tets(Vec3::new(-h, -h, 0.0), Vec3::splat(CUBE_EDGE), [CUBE_CELLS; 3]);
     let mut scene = SceneBuilder::new();
-    let cube = scene.solid("cube", &mesh, &recovery_material(constraints));
+    let cube = scene.solid("cube", &mesh, &recovery_material(constraints, cubic));
     scene.pin_where(cube, |p| p.z < 1e-6);
     scene.settings(cube_settings());
     let (mut world, _) = scene.build().expect("the recovery scene is valid");
@@ -69,7 +73,7 @@ pub fn recovery() -> Experiment {
         ..Experiment::default()
     };
     for (constraints, model) in [(true, "xpbd+msd"), (false, "msd")] {
-        let (t, e, inverted) = run(constraints);
+        let (t, e, inverted) = run(constraints, false);
         let final_err = *e.last().unwrap_or(&f64::NAN);
         let recovered_at = t
             .iter()
@@ -96,5 +100,10 @@ pub fn recovery() -> Experiment {
             columns: vec![("time", t), ("max_error", e)],
         });
     }
+    let (_, e, _) = run(true, true);
+    ex.summary.push((
+        "xpbd+msd_cubic_law_final_max_error".into(),
+        *e.last().unwrap_or(&f64::NAN),
+    ));
     ex
 }

@@ -4,7 +4,6 @@
 //! nothing of masses, springs or constraints. The scene builder turns them into bodies.
 
 mod mesh;
-#[path = "procedural_tmp.rs"]
 pub mod procedural;
 
 pub use mesh::{TetMesh, TriMesh};
