@@ -1,1 +1,261 @@
-fn main() {}
+//! The `viscera` command: run the embedded default scene, or reproduce the seed
+//! paper's experiments.
+
+use clap::{Parser, Subcommand};
+use serde_json::{json, Map, Value};
+use std::io::Write;
+use std::process::ExitCode;
+use std::time::Instant;
+use viscera::experiments::{self, Experiment, Param};
+use viscera::scenes::DefaultScene;
+
+/// Real-time soft-tissue deformation: viscoelastic mass-spring-dampers inside XPBD.
+#[derive(Parser)]
+#[command(name = "viscera", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Step the embedded default scene (liver and gallbladder, the gallbladder's fundus
+    /// dragged by a scripted grasp) and print a summary: element counts, solver
+    /// settings, milliseconds per frame (median and 99th percentile), and the largest
+    /// volume error of any body over the run.
+    Run {
+        /// Print the summary as one JSON object.
+        #[arg(long)]
+        json: bool,
+        /// Frames to step (default: the scripted 300, i.e. 5 s).
+        #[arg(long)]
+        frames: Option<usize>,
+    },
+    /// Reproduce one of the seed paper's experiments: nonlinearity, creep, relaxation,
+    /// beam-volume, gallbladder-volume, recovery (or "all"). Prints the acceptance
+    /// checks and summary figures; exits with status 1 if a check fails.
+    Experiment {
+        /// The experiment's name.
+        name: String,
+        /// Print one JSON object {"experiment", "series", "summary", "checks"}.
+        #[arg(long)]
+        json: bool,
+        /// Also write every series as CSV to this file (one row per sample).
+        #[arg(long, value_name = "FILE")]
+        csv: Option<std::path::PathBuf>,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Run { json, frames } => run(json, frames),
+        Command::Experiment { name, json, csv } => experiment(&name, json, csv.as_deref()),
+    }
+}
+
+fn percentile(sorted: &[f64], q: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    let k = ((sorted.len() - 1) as f64 * q).round() as usize;
+    sorted[k.min(sorted.len() - 1)]
+}
+
+fn run(json: bool, frames: Option<usize>) -> ExitCode {
+    let mut scene = DefaultScene::new();
+    let frames = frames.unwrap_or(scene.frames);
+    let mut ms = Vec::with_capacity(frames);
+    let mut max_volume_error = 0.0_f64;
+    for _ in 0..frames {
+        let t = scene.world.time() + f64::from(scene.world.settings().frame_dt);
+        scene.drive(t);
+        let start = Instant::now();
+        scene.world.step();
+        ms.push(start.elapsed().as_secs_f64() * 1e3);
+        for b in 0..scene.world.bodies().len() {
+            max_volume_error = max_volume_error.max((scene.world.volume_ratio(b) - 1.0).abs());
+        }
+    }
+    let finite = scene.world.positions().iter().all(|p| p.is_finite());
+    ms.sort_by(f64::total_cmp);
+    let w = &scene.world;
+    let sys = w.system();
+    let s = w.settings();
+    let constraints = json!({
+        "strain_limit": sys.strain_limits.len(),
+        "tet_volume": sys.tet_volumes.len(),
+        "surface_volume": sys.surface_volumes.len(),
+        "attachment": sys.attachments.len(),
+        "plane": sys.planes.len(),
+    });
+    let (median, p99) = (percentile(&ms, 0.5), percentile(&ms, 0.99));
+    if json {
+        let v = json!({
+            "nodes": w.nodes().len(),
+            "springs": w.springs().len(),
+            "constraints": constraints,
+            "frames": frames,
+            "substeps": s.substeps,
+            "iterations": s.iterations,
+            "ms_per_frame": {"median": median, "p99": p99},
+            "max_volume_error": max_volume_error,
+        });
+        println!("{v}");
+    } else {
+        println!("viscera default scene: liver (solid) + gallbladder (hollow), scripted grasp");
+        println!("  nodes        {}", w.nodes().len());
+        println!("  springs      {}", w.springs().len());
+        println!(
+            "  constraints  strain limit {}, tet volume {}, surface volume {}, attachment {}",
+            sys.strain_limits.len(),
+            sys.tet_volumes.len(),
+            sys.surface_volumes.len(),
+            sys.attachments.len()
+        );
+        println!(
+            "  solver       {} frames of {:.2} ms, {} substeps, {} iterations",
+            frames,
+            1e3 * s.frame_dt,
+            s.substeps,
+            s.iterations
+        );
+        println!("  ms/frame     median {median:.3}, p99 {p99:.3}");
+        println!("  max volume error {:.3}%", 100.0 * max_volume_error);
+    }
+    if finite {
+        ExitCode::SUCCESS
+    } else {
+        eprintln!("error: non-finite positions after the run");
+        ExitCode::FAILURE
+    }
+}
+
+fn param_json(p: &Param) -> Value {
+    match p {
+        Param::Num(x) => json!(x),
+        Param::Bool(b) => json!(b),
+        Param::Text(t) => json!(t),
+    }
+}
+
+fn experiment_json(ex: &Experiment) -> Value {
+    let series: Vec<Value> = ex
+        .series
+        .iter()
+        .map(|s| {
+            let mut m = Map::new();
+            for (k, p) in &s.params {
+                m.insert((*k).to_owned(), param_json(p));
+            }
+            for (k, c) in &s.columns {
+                m.insert((*k).to_owned(), json!(c));
+            }
+            Value::Object(m)
+        })
+        .collect();
+    let mut summary = Map::new();
+    for (k, v) in &ex.summary {
+        summary.insert(k.clone(), json!(v));
+    }
+    summary.insert("passed".into(), json!(ex.passed()));
+    let checks: Vec<Value> = ex
+        .checks
+        .iter()
+        .map(|c| json!({"name": c.name, "passed": c.passed, "detail": c.detail}))
+        .collect();
+    json!({"experiment": ex.name, "series": series, "summary": summary, "checks": checks})
+}
+
+fn write_csv(ex: &Experiment, path: &std::path::Path) -> std::io::Result<()> {
+    let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
+    for (k, s) in ex.series.iter().enumerate() {
+        let params: Vec<String> = s.params.iter().map(|(n, _)| (*n).to_owned()).collect();
+        let cols: Vec<String> = s.columns.iter().map(|(n, _)| (*n).to_owned()).collect();
+        if k == 0 {
+            writeln!(
+                f,
+                "series,{}",
+                params
+                    .iter()
+                    .chain(&cols)
+                    .cloned()
+                    .collect::<Vec<_>>()
+                    .join(",")
+            )?;
+        }
+        let pvals: Vec<String> = s
+            .params
+            .iter()
+            .map(|(_, p)| match p {
+                Param::Num(x) => x.to_string(),
+                Param::Bool(b) => b.to_string(),
+                Param::Text(t) => t.clone(),
+            })
+            .collect();
+        let n = s.columns.first().map_or(0, |c| c.1.len());
+        for i in 0..n {
+            let vals: Vec<String> = s.columns.iter().map(|(_, c)| c[i].to_string()).collect();
+            writeln!(f, "{k},{},{}", pvals.join(","), vals.join(","))?;
+        }
+    }
+    f.flush()
+}
+
+fn experiment(name: &str, json: bool, csv: Option<&std::path::Path>) -> ExitCode {
+    let names: Vec<&str> = if name == "all" {
+        experiments::NAMES.to_vec()
+    } else if experiments::NAMES.contains(&name) {
+        vec![name]
+    } else {
+        eprintln!(
+            "error: unknown experiment '{name}'; known: {}, all",
+            experiments::NAMES.join(", ")
+        );
+        return ExitCode::from(2);
+    };
+    let mut ok = true;
+    for n in names {
+        let Some(ex) = experiments::run(n) else {
+            continue;
+        };
+        ok &= ex.passed();
+        if let Some(path) = csv {
+            let path = if name == "all" {
+                path.with_file_name(format!(
+                    "{}-{n}.csv",
+                    path.file_stem()
+                        .and_then(|s| s.to_str())
+                        .unwrap_or("experiment")
+                ))
+            } else {
+                path.to_path_buf()
+            };
+            if let Err(e) = write_csv(&ex, &path) {
+                eprintln!("error: cannot write {}: {e}", path.display());
+                return ExitCode::from(2);
+            }
+        }
+        if json {
+            println!("{}", experiment_json(&ex));
+        } else {
+            println!("experiment {}", ex.name);
+            for c in &ex.checks {
+                println!(
+                    "  [{}] {}: {}",
+                    if c.passed { "pass" } else { "FAIL" },
+                    c.name,
+                    c.detail
+                );
+            }
+            for (k, v) in &ex.summary {
+                println!("  {k} = {v:.6}");
+            }
+        }
+    }
+    if ok {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    }
+}

@@ -38,6 +38,7 @@ pub mod data;
 pub mod experiments;
 pub mod geometry;
 pub mod material;
+pub mod scenes;
 pub mod solver;
 pub mod world;
 

@@ -372,7 +372,11 @@ impl World {
     pub fn set_positions(&mut self, positions: &[Vec3]) -> Result<(), WorldError> {
         let n = self.sys.nodes.len();
         if positions.len() != n {
-            return Err(WorldError::WrongLength { what: "positions", expected: n, got: positions.len() });
+            return Err(WorldError::WrongLength {
+                what: "positions",
+                expected: n,
+                got: positions.len(),
+            });
         }
         if !positions.iter().all(|p| p.is_finite()) {
             return Err(WorldError::NonFinite { what: "positions" });
@@ -394,7 +398,9 @@ impl World {
     /// Unknown plane or non-finite offset.
     pub fn set_plane_offset(&mut self, p: usize, offset: f32) -> Result<(), WorldError> {
         if !offset.is_finite() {
-            return Err(WorldError::NonFinite { what: "plane offset" });
+            return Err(WorldError::NonFinite {
+                what: "plane offset",
+            });
         }
         let planes = &mut self.sys.planes;
         let count = planes.len();

@@ -191,16 +191,25 @@ pub fn maxwell_forces(
 ///
 /// For node `i` with inverse mass `w` (1/kg), damping `b0` (N·s/m), force `f` (N) and
 /// acceleration field `g` (m/s², applied to nodes with `w > 0` only):
-/// `v ← (v + dt (g + w f)) / (1 + dt w b0)` (backward Euler in the damping term, so
-/// stable for any `b0`). Nodes with `w = 0` keep their velocity.
+///
+/// ```text
+/// v ← v / (1 + dt w b0) + dt (g + w f)
+/// ```
+///
+/// The damping is backward Euler on the starting velocity (stable for any `b0`); the
+/// force impulse is added after it. Damping the force impulse too, as in
+/// `(v + dt (g + w f)) / (1 + dt w b0)`, would make a node whose load is carried by a
+/// constraint settle short, at `1 / (1 + dt w b0)` of the true deflection: the
+/// damping would act on a velocity that the constraint then cancels. Nodes with
+/// `w = 0` keep their velocity.
 pub fn predict_velocities(v: &mut [f32], w: &[f32], b0: &[f32], f: &[f32], g: [f32; 3], dt: f32) {
     for i in 0..w.len() {
         let wi = w[i];
         if wi > 0.0 {
-            let den = 1.0 / (1.0 + dt * wi * b0[i]);
+            let keep = 1.0 / (1.0 + dt * wi * b0[i]);
             for c in 0..3 {
                 let k = 3 * i + c;
-                v[k] = (v[k] + dt * (g[c] + wi * f[k])) * den;
+                v[k] = v[k] * keep + dt * (g[c] + wi * f[k]);
             }
         }
     }
@@ -248,11 +257,31 @@ pub fn predict_positions(x: &mut [f32], x_prev: &mut [f32], v: &[f32], w: &[f32]
     }
 }
 
-/// Velocity update at the end of a substep: `v = (x − x_prev) / dt` for every entry.
-pub fn update_velocities(x: &[f32], x_prev: &[f32], v: &mut [f32], dt: f32) {
+/// Velocity update at the end of a substep.
+///
+/// Nodes with `w > 0` keep their predicted velocity plus the constraint correction:
+/// `v += (x − x_pred) / dt`, which equals `(x − x_prev) / dt` in exact arithmetic but,
+/// unlike it, does not lose the velocity to cancellation in `f32` when `dt` is small
+/// (a node no constraint moved keeps its velocity bit for bit). Nodes with `w = 0`
+/// (pinned, kinematic) get `v = (x − x_prev) / dt`.
+pub fn update_velocities(
+    x: &[f32],
+    x_prev: &[f32],
+    x_pred: &[f32],
+    w: &[f32],
+    v: &mut [f32],
+    dt: f32,
+) {
     let inv = 1.0 / dt;
-    for ((vk, xk), pk) in v.iter_mut().zip(x).zip(x_prev) {
-        *vk = (xk - pk) * inv;
+    for i in 0..w.len() {
+        for c in 0..3 {
+            let k = 3 * i + c;
+            v[k] = if w[i] > 0.0 {
+                v[k] + (x[k] - x_pred[k]) * inv
+            } else {
+                (x[k] - x_prev[k]) * inv
+            };
+        }
     }
 }
 

@@ -35,8 +35,16 @@ pub fn beam_material() -> Material {
 
 /// Run the beam for `seconds` with `settings`; returns (time, volume ratio, tip sag).
 #[must_use]
-pub fn run_beam(settings: SolverSettings, seconds: f64, volume: bool) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
-    let mesh = box_tets(Vec3::new(0.0, -0.01, -0.01), Vec3::new(0.1, 0.02, 0.02), [10, 2, 2]);
+pub fn run_beam(
+    settings: SolverSettings,
+    seconds: f64,
+    volume: bool,
+) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    let mesh = box_tets(
+        Vec3::new(0.0, -0.01, -0.01),
+        Vec3::new(0.1, 0.02, 0.02),
+        [10, 2, 2],
+    );
     let mut material = beam_material();
     if !volume {
         material.volume_compliance = None;
@@ -54,7 +62,10 @@ pub fn run_beam(settings: SolverSettings, seconds: f64, volume: bool) -> (Vec<f6
         .map(|(i, _)| i)
         .collect::<Vec<_>>();
     let tip_z = |w: &crate::World| {
-        tip.iter().map(|&i| f64::from(w.positions()[i].z)).sum::<f64>() / tip.len() as f64
+        tip.iter()
+            .map(|&i| f64::from(w.positions()[i].z))
+            .sum::<f64>()
+            / tip.len() as f64
     };
     let (mut t, mut r, mut s) = (vec![0.0], vec![1.0], vec![0.0]);
     let z0 = tip_z(&world);
@@ -87,9 +98,17 @@ pub fn beam_volume() -> Experiment {
     ex.check(
         "volume within 1% of rest",
         worst < 0.01,
-        format!("max |V/V0 - 1| = {:.3}% over 1 s (tip sag {:.1} mm)", 100.0 * worst, sag * 1e3),
+        format!(
+            "max |V/V0 - 1| = {:.3}% over 1 s (tip sag {:.1} mm)",
+            100.0 * worst,
+            sag * 1e3
+        ),
     );
-    ex.check("the beam sags", sag > 0.002, format!("tip sag {:.1} mm", sag * 1e3));
+    ex.check(
+        "the beam sags",
+        sag > 0.002,
+        format!("tip sag {:.1} mm", sag * 1e3),
+    );
     ex.summary = vec![
         ("max_volume_error".into(), worst),
         ("final_volume_ratio".into(), *r.last().unwrap_or(&1.0)),

@@ -69,9 +69,17 @@ pub fn cube_settings() -> SolverSettings {
 /// # Panics
 /// Never for the fixed mesh it builds (the build is checked by the tests).
 #[must_use]
-pub fn cube_scene(material: &Material, settings: SolverSettings, kinematic_test_point: bool) -> (World, NodeId) {
+pub fn cube_scene(
+    material: &Material,
+    settings: SolverSettings,
+    kinematic_test_point: bool,
+) -> (World, NodeId) {
     let h = CUBE_EDGE / 2.0;
-    let mesh = box_tets(Vec3::new(-h, -h, 0.0), Vec3::splat(CUBE_EDGE), [CUBE_CELLS; 3]);
+    let mesh = box_tets(
+        Vec3::new(-h, -h, 0.0),
+        Vec3::splat(CUBE_EDGE),
+        [CUBE_CELLS; 3],
+    );
     let c = CUBE_CELLS;
     let test = box_node_index([c; 3], c / 2, c / 2, c);
     let mut scene = SceneBuilder::new();
@@ -127,8 +135,14 @@ pub fn nonlinearity() -> Experiment {
         (interp(&c.0, &c.1, b) - interp(&c.0, &c.1, a)) / (b - a)
     };
     let (d, f) = &curves[0];
-    let mono = curves.iter().all(|(_, f)| f.windows(2).all(|w| w[1] >= w[0] - 1e-9));
-    ex.check("force grows monotonically", mono, format!("{} curves", curves.len()));
+    let mono = curves
+        .iter()
+        .all(|(_, f)| f.windows(2).all(|w| w[1] >= w[0] - 1e-9));
+    ex.check(
+        "force grows monotonically",
+        mono,
+        format!("{} curves", curves.len()),
+    );
     let s_small = slope(&curves[0], 0.004, 0.005);
     let s_mid = slope(&curves[0], 0.010, 0.015);
     ex.check(
@@ -137,19 +151,29 @@ pub fn nonlinearity() -> Experiment {
         format!("slope 4-5 mm = {s_small:.3} N/m < slope 10-15 mm = {s_mid:.3} N/m"),
     );
     let at = |k: usize, x: f64| interp(&curves[k].0, &curves[k].1, x);
-    let faster = (1..speeds.len()).all(|k| at(k, 0.005) > at(k - 1, 0.005) && at(k, 0.010) > at(k - 1, 0.010));
+    let faster = (1..speeds.len())
+        .all(|k| at(k, 0.005) > at(k - 1, 0.005) && at(k, 0.010) > at(k - 1, 0.010));
     ex.check(
         "faster drive needs more force",
         faster,
         format!(
             "force at 5 mm: {}; at 10 mm: {}",
-            (0..speeds.len()).map(|k| format!("{:.4} N", at(k, 0.005))).collect::<Vec<_>>().join(" < "),
-            (0..speeds.len()).map(|k| format!("{:.4} N", at(k, 0.010))).collect::<Vec<_>>().join(" < ")
+            (0..speeds.len())
+                .map(|k| format!("{:.4} N", at(k, 0.005)))
+                .collect::<Vec<_>>()
+                .join(" < "),
+            (0..speeds.len())
+                .map(|k| format!("{:.4} N", at(k, 0.010)))
+                .collect::<Vec<_>>()
+                .join(" < ")
         ),
     );
     ex.summary = vec![
         ("force_at_20mm_slowest".into(), *f.last().unwrap_or(&0.0)),
-        ("force_at_20mm_fastest".into(), *curves[speeds.len() - 1].1.last().unwrap_or(&0.0)),
+        (
+            "force_at_20mm_fastest".into(),
+            *curves[speeds.len() - 1].1.last().unwrap_or(&0.0),
+        ),
         ("slope_4_5mm".into(), s_small),
         ("slope_10_15mm".into(), s_mid),
         ("max_displacement".into(), *d.last().unwrap_or(&0.0)),
@@ -175,7 +199,9 @@ pub fn creep() -> Experiment {
     for &b1 in &b1s {
         let (mut world, test) = cube_scene(&cube_material(b1), settings, false);
         let z0 = world.positions()[test.0 as usize].z;
-        world.set_external_force(test, Vec3::new(0.0, 0.0, -load)).expect("node exists");
+        world
+            .set_external_force(test, Vec3::new(0.0, 0.0, -load))
+            .expect("node exists");
         let (mut time, mut disp) = (vec![0.0], vec![0.0]);
         for _ in 0..steps_for(duration, &settings) {
             world.step();
@@ -199,14 +225,27 @@ pub fn creep() -> Experiment {
     ex.check(
         "larger b1 creeps slower",
         ordered,
-        format!("displacement at 0.1 s: {:?} mm", early.iter().map(|d| (d * 1e4).round() / 10.0).collect::<Vec<_>>()),
+        format!(
+            "displacement at 0.1 s: {:?} mm",
+            early
+                .iter()
+                .map(|d| (d * 1e4).round() / 10.0)
+                .collect::<Vec<_>>()
+        ),
     );
-    let (lo, hi) = finals.iter().fold((f64::MAX, f64::MIN), |(a, b), &x| (a.min(x), b.max(x)));
+    let (lo, hi) = finals
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(a, b), &x| (a.min(x), b.max(x)));
     let spread = (hi - lo) / hi.abs().max(1e-12);
     ex.check(
         "settled displacements agree",
         spread < 0.05,
-        format!("spread {:.2}% (settled {:.3}..{:.3} mm)", 100.0 * spread, lo * 1e3, hi * 1e3),
+        format!(
+            "spread {:.2}% (settled {:.3}..{:.3} mm)",
+            100.0 * spread,
+            lo * 1e3,
+            hi * 1e3
+        ),
     );
     ex.summary = vec![
         ("load".into(), f64::from(load)),
@@ -214,7 +253,8 @@ pub fn creep() -> Experiment {
         ("settled_spread".into(), spread),
     ];
     for (k, b1) in b1s.iter().enumerate() {
-        ex.summary.push((format!("displacement_at_0.1s_b1_{b1}"), early[k]));
+        ex.summary
+            .push((format!("displacement_at_0.1s_b1_{b1}"), early[k]));
     }
     ex
 }
@@ -255,7 +295,10 @@ pub fn relaxation() -> Experiment {
         // what follows is the relaxation proper, the interior flowing to rest. Its
         // half-time is measured from the first sample of the hold.
         let half_frame = 0.5 * f64::from(settings.frame_dt);
-        let first = time.iter().position(|t| *t > ramp + half_frame).unwrap_or(time.len() - 1);
+        let first = time
+            .iter()
+            .position(|t| *t > ramp + half_frame)
+            .unwrap_or(time.len() - 1);
         let f_first = force[first];
         let half = f_end + 0.5 * (f_first - f_end);
         let t_half = time
@@ -276,9 +319,14 @@ pub fn relaxation() -> Experiment {
     }
     ex.check("force decays during the hold", decays, details.join("; "));
     let slower = halves.windows(2).all(|w| w[1] > w[0]);
-    ex.check("decay slower for larger b1", slower, format!("half-decay times {halves:?} s"));
+    ex.check(
+        "decay slower for larger b1",
+        slower,
+        format!("half-decay times {halves:?} s"),
+    );
     for (k, b1) in b1s.iter().enumerate() {
-        ex.summary.push((format!("half_decay_time_b1_{b1}"), halves[k]));
+        ex.summary
+            .push((format!("half_decay_time_b1_{b1}"), halves[k]));
     }
     ex
 }

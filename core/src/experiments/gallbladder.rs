@@ -56,21 +56,35 @@ pub fn gallbladder_volume() -> Experiment {
     for global in [true, false] {
         let (t, r, gap) = run(global);
         let worst = r.iter().map(|v| (v - 1.0).abs()).fold(0.0, f64::max);
-        let key = if global { "with_global_volume" } else { "without_global_volume" };
+        let key = if global {
+            "with_global_volume"
+        } else {
+            "without_global_volume"
+        };
         ex.summary.push((format!("max_volume_error_{key}"), worst));
-        ex.summary.push((format!("final_volume_ratio_{key}"), *r.last().unwrap_or(&f64::NAN)));
+        ex.summary.push((
+            format!("final_volume_ratio_{key}"),
+            *r.last().unwrap_or(&f64::NAN),
+        ));
         if global {
             ex.summary.push(("press_gap".into(), gap));
             ex.check(
                 "volume within 3% with the global volume constraint",
                 worst < 0.03,
-                format!("max |V/V0 - 1| = {:.2}% (pressed to a {:.0} mm gap)", 100.0 * worst, gap * 1e3),
+                format!(
+                    "max |V/V0 - 1| = {:.2}% (pressed to a {:.0} mm gap)",
+                    100.0 * worst,
+                    gap * 1e3
+                ),
             );
         } else {
             ex.check(
                 "without it the volume is lost",
                 worst > 0.03,
-                format!("max |V/V0 - 1| = {:.2}% without the constraint", 100.0 * worst),
+                format!(
+                    "max |V/V0 - 1| = {:.2}% without the constraint",
+                    100.0 * worst
+                ),
             );
         }
         ex.series.push(Series {

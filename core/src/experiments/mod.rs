@@ -81,7 +81,10 @@ impl Experiment {
     /// The summary figure called `name`.
     #[must_use]
     pub fn figure(&self, name: &str) -> Option<f64> {
-        self.summary.iter().find(|(n, _)| n == name).map(|(_, v)| *v)
+        self.summary
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, v)| *v)
     }
 
     fn check(&mut self, name: impl Into<String>, passed: bool, detail: impl Into<String>) {

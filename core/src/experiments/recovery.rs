@@ -35,7 +35,11 @@ pub fn recovery_material(constraints: bool, cubic: bool) -> Material {
 
 fn run(constraints: bool, cubic: bool) -> (Vec<f64>, Vec<f64>, f64) {
     let h = CUBE_EDGE / 2.0;
-    let mesh = box_tets(Vec3::new(-h, -h, 0.0), Vec3::splat(CUBE_EDGE), [CUBE_CELLS; 3]);
+    let mesh = box_tets(
+        Vec3::new(-h, -h, 0.0),
+        Vec3::splat(CUBE_EDGE),
+        [CUBE_CELLS; 3],
+    );
     let mut scene = SceneBuilder::new();
     let cube = scene.solid("cube", &mesh, &recovery_material(constraints, cubic));
     scene.pin_where(cube, |p| p.z < 1e-6);
@@ -45,7 +49,11 @@ fn run(constraints: bool, cubic: bool) -> (Vec<f64>, Vec<f64>, f64) {
     // The prescribed displacement: every node mirrored through the pinned base and
     // squashed to half height, so the top face sits 30 mm below the bottom one and
     // every tet is inverted.
-    let pressed: Vec<Vec3> = mesh.positions.iter().map(|p| Vec3::new(p.x, p.y, -0.5 * p.z)).collect();
+    let pressed: Vec<Vec3> = mesh
+        .positions
+        .iter()
+        .map(|p| Vec3::new(p.x, p.y, -0.5 * p.z))
+        .collect();
     world.set_positions(&pressed).expect("same node count");
     let inverted = world.body_volume(0) / world.bodies()[0].rest_volume;
     let err = |w: &crate::World| {
@@ -82,9 +90,12 @@ pub fn recovery() -> Experiment {
             .take_while(|(_, e)| **e <= 0.01)
             .last()
             .map_or(f64::NAN, |(t, _)| *t);
-        ex.summary.push((format!("{model}_final_max_error"), final_err));
-        ex.summary.push((format!("{model}_recovered_at"), recovered_at));
-        ex.summary.push((format!("{model}_volume_ratio_when_released"), inverted));
+        ex.summary
+            .push((format!("{model}_final_max_error"), final_err));
+        ex.summary
+            .push((format!("{model}_recovered_at"), recovered_at));
+        ex.summary
+            .push((format!("{model}_volume_ratio_when_released"), inverted));
         if constraints {
             ex.check(
                 "method recovers within 2 s",

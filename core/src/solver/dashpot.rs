@@ -40,7 +40,13 @@ pub struct DashpotScratch {
 impl DashpotScratch {
     /// Size the buffers for `n` nodes.
     pub fn resize(&mut self, n: usize) {
-        for v in [&mut self.r, &mut self.z, &mut self.p, &mut self.ap, &mut self.diag] {
+        for v in [
+            &mut self.r,
+            &mut self.z,
+            &mut self.p,
+            &mut self.ap,
+            &mut self.diag,
+        ] {
             v.resize(3 * n, 0.0);
         }
     }
@@ -74,7 +80,11 @@ pub fn solve(
     }
     for sp in 0..springs.a.len() {
         let (i, j) = (springs.a[sp] as usize, springs.b[sp] as usize);
-        let d = [x[3 * j] - x[3 * i], x[3 * j + 1] - x[3 * i + 1], x[3 * j + 2] - x[3 * i + 2]];
+        let d = [
+            x[3 * j] - x[3 * i],
+            x[3 * j + 1] - x[3 * i + 1],
+            x[3 * j + 2] - x[3 * i + 2],
+        ];
         let l2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
         if l2 <= f32::MIN_POSITIVE {
             continue;
@@ -147,7 +157,11 @@ pub fn solve(
         let beta = (rz_new / rz.max(f64::MIN_POSITIVE)) as f32;
         rz = rz_new;
         for k in 0..3 * n {
-            s.p[k] = if dynamic(k) { s.z[k] + beta * s.p[k] } else { 0.0 };
+            s.p[k] = if dynamic(k) {
+                s.z[k] + beta * s.p[k]
+            } else {
+                0.0
+            };
         }
         it += 1;
     }

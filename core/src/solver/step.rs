@@ -5,13 +5,14 @@
 //! 2. in the [`Dashpot::Implicit`] mode, the spring dashpots `b1` act first on the
 //!    substep's starting velocities by backward Euler (a conjugate-gradient solve, see
 //!    [`super::dashpot`]) instead of inside `f_s`; then the prediction with
-//!    implicit node damping `v ← (v + Δt (g + w (f_s + f_ext))) / (1 + Δt w b0)` and
+//!    implicit node damping `v ← v / (1 + Δt w b0) + Δt (g + w (f_s + f_ext))` and
 //!    `x ← x + Δt v`;
 //!    kinematic nodes and attachment targets move to their substep positions;
 //! 3. every λ set to zero, then `iterations` Gauss–Seidel sweeps over the constraint
 //!    kinds the scene holds (strain limits, tet volumes, surface volumes,
 //!    attachments, planes last so contacts win);
-//! 4. `v ← (x − x_prev) / Δt`.
+//! 4. `v ← (x − x_prev) / Δt`, computed as `v_pred + (x − x̃) / Δt` for dynamic nodes
+//!    (the same in exact arithmetic, without the `f32` cancellation at small Δt).
 
 use super::{Dashpot, SolverSettings};
 use crate::constraints::{
@@ -70,6 +71,8 @@ pub struct System {
     pub kinematic_targets: Vec<Vec3>,
     /// Force scratch (N), one per node.
     pub forces: Vec<Vec3>,
+    /// Predicted positions of the current substep, before projection (m).
+    pub predicted: Vec<Vec3>,
     /// The stages to run.
     pub plan: StepPlan,
     /// Scratch of the implicit dashpot solve.
@@ -92,6 +95,7 @@ impl System {
             planes: !self.planes.is_empty(),
         };
         self.forces.resize(self.nodes.len(), Vec3::ZERO);
+        self.predicted.resize(self.nodes.len(), Vec3::ZERO);
         self.dashpot.resize(self.nodes.len());
     }
 
@@ -171,6 +175,7 @@ impl System {
                         self.kinematic_start[k].lerp(self.kinematic_targets[k], t);
                 }
             }
+            self.predicted.copy_from_slice(&nodes.positions);
             if plan.attachments {
                 self.attachments.interpolate_targets(s, n_sub);
             }
@@ -207,6 +212,8 @@ impl System {
             viscera_simd::update_velocities(
                 bytemuck::cast_slice(&nodes.positions),
                 bytemuck::cast_slice(&nodes.prev_positions),
+                bytemuck::cast_slice(&self.predicted),
+                &nodes.inv_masses,
                 bytemuck::cast_slice_mut(&mut nodes.velocities),
                 dt,
             );
