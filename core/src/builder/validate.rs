@@ -255,7 +255,7 @@ pub(super) fn add_body(
         let p = tet.map(|i| positions[i as usize]);
         let (v6, _) = six_volume_and_gradients(p);
         let l = mean_edge(&p);
-        if v6.abs() < DEGENERATE_TOL * l * l * l || !v6.is_finite() {
+        if v6.abs() <= DEGENERATE_TOL * l * l * l || !v6.is_finite() {
             return Err(BuildError::DegenerateTet {
                 body: b,
                 name: ctx.name(),
@@ -272,7 +272,7 @@ pub(super) fn add_body(
         let p = tri.map(|i| positions[i as usize]);
         let a2 = (p[1] - p[0]).cross(p[2] - p[0]).length();
         let l = mean_edge(&p);
-        if a2 < DEGENERATE_TOL * l * l || !a2.is_finite() {
+        if a2 <= DEGENERATE_TOL * l * l || !a2.is_finite() {
             return Err(BuildError::DegenerateTriangle {
                 body: b,
                 name: ctx.name(),

@@ -69,7 +69,14 @@ impl Attachments {
     }
 
     /// One Gauss–Seidel sweep.
-    pub fn project(&mut self, x: &mut [Vec3], x_prev: &[Vec3], w: &[f32], ctx: &SubstepCtx) {
+    pub fn project(
+        &mut self,
+        x: &mut [Vec3],
+        x_prev: &[Vec3],
+        w: &[f32],
+        ctx: &SubstepCtx,
+        imp: &mut [Vec3],
+    ) {
         for k in 0..self.nodes.len() {
             if !self.active[k] {
                 continue;
@@ -90,6 +97,9 @@ impl Attachments {
             let dl = xpbd_delta(c, self.lambdas[k], w[i], at, gamma, gdx);
             self.lambdas[k] += dl;
             x[i] += n * (w[i] * dl);
+            if !imp.is_empty() {
+                imp[i] += n * dl;
+            }
         }
     }
 
@@ -102,14 +112,6 @@ impl Attachments {
         let n = (x[self.nodes[k] as usize] - self.substep_targets[k]).normalize_or_zero();
         n * (self.lambdas[k] * inv_dt2)
     }
-
-    /// Add every attachment's force to `out`.
-    pub fn add_forces(&self, x: &[Vec3], inv_dt2: f32, out: &mut [Vec3]) {
-        for k in 0..self.nodes.len() {
-            out[self.nodes[k] as usize] += self.force(k, x, inv_dt2);
-        }
-    }
-
     /// Largest distance of an active attached node from its target (m).
     #[must_use]
     pub fn max_violation(&self, x: &[Vec3]) -> f32 {

@@ -21,7 +21,11 @@
 //! ```
 //!
 //! The force the constraint exerts on node `k` during the substep is
-//! `∇_k C λ / Δt²` (N); the observables use it for reaction forces.
+//! `∇_k C λ / Δt²` (N). Every `project` takes an impulse recorder `imp`: when it is
+//! not empty (the solver passes it in the last substep of a frame), each projection
+//! adds `∇_k C Δλ` — with the gradient it actually used — to `imp[k]`, so the
+//! reaction forces the observables report are exactly the pushes the constraints
+//! gave, and balance the loads at equilibrium. An empty `imp` records nothing.
 
 mod attachment;
 mod plane;

@@ -45,7 +45,7 @@ impl Planes {
     }
 
     /// One sweep over every (plane, dynamic node) pair.
-    pub fn project(&mut self, x: &mut [Vec3], w: &[f32], ctx: &SubstepCtx) {
+    pub fn project(&mut self, x: &mut [Vec3], w: &[f32], ctx: &SubstepCtx, imp: &mut [Vec3]) {
         let n_nodes = self.node_count;
         for p in 0..self.normals.len() {
             let (n, d) = (self.normals[p], self.offsets[p]);
@@ -64,20 +64,12 @@ impl Planes {
                 let new = (lam + dl).max(0.0);
                 lams[i] = new;
                 x[i] += n * (w[i] * (new - lam));
+                if !imp.is_empty() {
+                    imp[i] += n * (new - lam);
+                }
             }
         }
     }
-
-    /// Add each contact's force `n λ / Δt²` (N) to `out`.
-    pub fn add_forces(&self, inv_dt2: f32, out: &mut [Vec3]) {
-        for p in 0..self.normals.len() {
-            let lams = &self.lambdas[p * self.node_count..(p + 1) * self.node_count];
-            for (o, &l) in out.iter_mut().zip(lams) {
-                *o += self.normals[p] * (l * inv_dt2);
-            }
-        }
-    }
-
     /// Deepest penetration of a dynamic node below any plane (m).
     #[must_use]
     pub fn max_violation(&self, x: &[Vec3], w: &[f32]) -> f32 {

@@ -89,7 +89,14 @@ impl StrainLimits {
     }
 
     /// One Gauss–Seidel sweep over all limits.
-    pub fn project(&mut self, x: &mut [Vec3], x_prev: &[Vec3], w: &[f32], ctx: &SubstepCtx) {
+    pub fn project(
+        &mut self,
+        x: &mut [Vec3],
+        x_prev: &[Vec3],
+        w: &[f32],
+        ctx: &SubstepCtx,
+        imp: &mut [Vec3],
+    ) {
         for s in 0..self.a.len() {
             let (i, j) = (self.a[s] as usize, self.b[s] as usize);
             let d = x[j] - x[i];
@@ -119,23 +126,12 @@ impl StrainLimits {
             self.lambdas[s] = new;
             x[i] -= n * (wi * dl);
             x[j] += n * (wj * dl);
-        }
-    }
-
-    /// Add each limit's force `∇C λ / Δt²` (N) to `out`.
-    pub fn add_forces(&self, x: &[Vec3], inv_dt2: f32, out: &mut [Vec3]) {
-        for s in 0..self.a.len() {
-            let lam = self.lambdas[s];
-            if lam == 0.0 {
-                continue;
+            if !imp.is_empty() {
+                imp[i] -= n * dl;
+                imp[j] += n * dl;
             }
-            let (i, j) = (self.a[s] as usize, self.b[s] as usize);
-            let n = (x[j] - x[i]).normalize_or_zero();
-            out[i] -= n * (lam * inv_dt2);
-            out[j] += n * (lam * inv_dt2);
         }
     }
-
     /// Largest violation of any limit (m).
     #[must_use]
     pub fn max_violation(&self, x: &[Vec3]) -> f32 {

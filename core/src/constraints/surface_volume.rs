@@ -118,7 +118,14 @@ impl SurfaceVolumes {
 
     /// One projection of every constraint (each is a single constraint over its whole
     /// surface, so Gauss–Seidel and Jacobi coincide within it).
-    pub fn project(&mut self, x: &mut [Vec3], x_prev: &[Vec3], w: &[f32], ctx: &SubstepCtx) {
+    pub fn project(
+        &mut self,
+        x: &mut [Vec3],
+        x_prev: &[Vec3],
+        w: &[f32],
+        ctx: &SubstepCtx,
+        imp: &mut [Vec3],
+    ) {
         for c in 0..self.len() {
             let s = self.evaluate(c, x);
             let nr = self.node_ranges[c].clone();
@@ -138,26 +145,26 @@ impl SurfaceVolumes {
             for (k, &i) in self.nodes[nr.clone()].iter().enumerate() {
                 let i = i as usize;
                 x[i] += self.gradients[nr.start + k] * (w[i] * dl);
+                if !imp.is_empty() {
+                    imp[i] += self.gradients[nr.start + k] * dl;
+                }
             }
         }
     }
 
-    /// Add each constraint's force `∇C λ / Δt²` (N) to `out`.
-    pub fn add_forces(&self, x: &[Vec3], inv_dt2: f32, out: &mut [Vec3]) {
-        for c in 0..self.len() {
-            let lam = self.lambdas[c];
-            if lam == 0.0 {
-                continue;
-            }
-            let nodes = &self.nodes[self.node_ranges[c].clone()];
-            for tri in &self.triangles[self.triangle_ranges[c].clone()] {
-                let [ia, ib, ic] = tri.map(|k| nodes[k as usize] as usize);
-                let (a, b, cc) = (x[ia], x[ib], x[ic]);
-                let f = lam * inv_dt2;
-                out[ia] += b.cross(cc) * f;
-                out[ib] += cc.cross(a) * f;
-                out[ic] += a.cross(b) * f;
-            }
+    /// Write the gradient `∇S` of constraint `c` at positions `x` into `out` (one
+    /// entry per world node; nodes off the surface are left untouched).
+    pub fn gradient(&self, c: usize, x: &[Vec3], out: &mut [Vec3]) {
+        let nodes = &self.nodes[self.node_ranges[c].clone()];
+        for &i in nodes {
+            out[i as usize] = Vec3::ZERO;
+        }
+        for tri in &self.triangles[self.triangle_ranges[c].clone()] {
+            let [ia, ib, ic] = tri.map(|k| nodes[k as usize] as usize);
+            let (a, b, cc) = (x[ia], x[ib], x[ic]);
+            out[ia] += b.cross(cc);
+            out[ib] += cc.cross(a);
+            out[ic] += a.cross(b);
         }
     }
 

@@ -66,7 +66,14 @@ impl TetVolumes {
     }
 
     /// One Gauss–Seidel sweep over all tets.
-    pub fn project(&mut self, x: &mut [Vec3], x_prev: &[Vec3], w: &[f32], ctx: &SubstepCtx) {
+    pub fn project(
+        &mut self,
+        x: &mut [Vec3],
+        x_prev: &[Vec3],
+        w: &[f32],
+        ctx: &SubstepCtx,
+        imp: &mut [Vec3],
+    ) {
         for t in 0..self.tets.len() {
             let ids = self.tets[t].map(|i| i as usize);
             let p = ids.map(|i| x[i]);
@@ -84,24 +91,13 @@ impl TetVolumes {
             for k in 0..4 {
                 x[ids[k]] += g[k] * (ws[k] * dl);
             }
-        }
-    }
-
-    /// Add each tet's force `∇C λ / Δt²` (N) to `out`.
-    pub fn add_forces(&self, x: &[Vec3], inv_dt2: f32, out: &mut [Vec3]) {
-        for t in 0..self.tets.len() {
-            let lam = self.lambdas[t];
-            if lam == 0.0 {
-                continue;
-            }
-            let ids = self.tets[t].map(|i| i as usize);
-            let (_, g) = six_volume_and_gradients(ids.map(|i| x[i]));
-            for k in 0..4 {
-                out[ids[k]] += g[k] * (lam * inv_dt2);
+            if !imp.is_empty() {
+                for k in 0..4 {
+                    imp[ids[k]] += g[k] * dl;
+                }
             }
         }
     }
-
     /// Largest relative volume error `|V − V0| / V0` of any tet.
     #[must_use]
     pub fn max_violation(&self, x: &[Vec3]) -> f32 {

@@ -73,6 +73,9 @@ pub struct System {
     pub forces: Vec<Vec3>,
     /// Predicted positions of the current substep, before projection (m).
     pub predicted: Vec<Vec3>,
+    /// Constraint impulses `Σ ∇C Δλ` per node in the last substep of the last frame
+    /// (N·s², i.e. force × Δt²).
+    pub impulses: Vec<Vec3>,
     /// The stages to run.
     pub plan: StepPlan,
     /// Scratch of the implicit dashpot solve.
@@ -96,6 +99,7 @@ impl System {
         };
         self.forces.resize(self.nodes.len(), Vec3::ZERO);
         self.predicted.resize(self.nodes.len(), Vec3::ZERO);
+        self.impulses.resize(self.nodes.len(), Vec3::ZERO);
         self.dashpot.resize(self.nodes.len());
     }
 
@@ -192,21 +196,28 @@ impl System {
                 &nodes.prev_positions,
                 &nodes.inv_masses,
             );
+            // The last substep records the constraint impulses for the observables.
+            let imp: &mut [Vec3] = if s + 1 == n_sub {
+                self.impulses.fill(Vec3::ZERO);
+                &mut self.impulses
+            } else {
+                &mut []
+            };
             for _ in 0..settings.iterations {
                 if plan.strain_limits {
-                    self.strain_limits.project(x, xp, w, &ctx);
+                    self.strain_limits.project(x, xp, w, &ctx, imp);
                 }
                 if plan.tet_volumes {
-                    self.tet_volumes.project(x, xp, w, &ctx);
+                    self.tet_volumes.project(x, xp, w, &ctx, imp);
                 }
                 if plan.surface_volumes {
-                    self.surface_volumes.project(x, xp, w, &ctx);
+                    self.surface_volumes.project(x, xp, w, &ctx, imp);
                 }
                 if plan.attachments {
-                    self.attachments.project(x, xp, w, &ctx);
+                    self.attachments.project(x, xp, w, &ctx, imp);
                 }
                 if plan.planes {
-                    self.planes.project(x, w, &ctx);
+                    self.planes.project(x, w, &ctx, imp);
                 }
             }
             viscera_simd::update_velocities(
@@ -250,8 +261,8 @@ impl System {
     }
 
     /// Internal force on every node (N) at the current state: springs (and Maxwell
-    /// branches, at their current internal state) plus every constraint's
-    /// `∇C λ / Δt²` from the last substep. `out` is overwritten; it must have one entry
+    /// branches, at their current internal state) plus the constraint forces of the
+    /// last substep (the recorded impulses over Δt²). `out` is overwritten; it must have one entry
     /// per node.
     pub fn internal_forces(&self, settings: &SolverSettings, out: &mut [Vec3]) {
         out.fill(Vec3::ZERO);
@@ -279,10 +290,8 @@ impl System {
         }
         let dt = settings.substep_dt();
         let inv_dt2 = 1.0 / (dt * dt);
-        self.strain_limits.add_forces(x, inv_dt2, out);
-        self.tet_volumes.add_forces(x, inv_dt2, out);
-        self.surface_volumes.add_forces(x, inv_dt2, out);
-        self.attachments.add_forces(x, inv_dt2, out);
-        self.planes.add_forces(inv_dt2, out);
+        for (o, i) in out.iter_mut().zip(&self.impulses) {
+            *o += *i * inv_dt2;
+        }
     }
 }
