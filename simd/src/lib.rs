@@ -203,13 +203,11 @@ pub fn maxwell_forces(
 /// damping would act on a velocity that the constraint then cancels. Nodes with
 /// `w = 0` keep their velocity.
 pub fn predict_velocities(v: &mut [f32], w: &[f32], b0: &[f32], f: &[f32], g: [f32; 3], dt: f32) {
-    for i in 0..w.len() {
-        let wi = w[i];
+    for (((vi, fi), &wi), &bi) in v.chunks_exact_mut(3).zip(f.chunks_exact(3)).zip(w).zip(b0) {
         if wi > 0.0 {
-            let keep = 1.0 / (1.0 + dt * wi * b0[i]);
-            for c in 0..3 {
-                let k = 3 * i + c;
-                v[k] = v[k] * keep + dt * (g[c] + wi * f[k]);
+            let keep = 1.0 / (1.0 + dt * wi * bi);
+            for ((vc, fc), gc) in vi.iter_mut().zip(fi).zip(g) {
+                *vc = *vc * keep + dt * (gc + wi * fc);
             }
         }
     }
@@ -248,10 +246,10 @@ pub fn dashpot_apply(x: &[f32], u: &[f32], p: &SpringParams<'_>, dt: f32, out: &
 /// Position prediction: `x_prev ← x`, then `x ← x + dt v` for nodes with `w > 0`.
 pub fn predict_positions(x: &mut [f32], x_prev: &mut [f32], v: &[f32], w: &[f32], dt: f32) {
     x_prev.copy_from_slice(x);
-    for i in 0..w.len() {
-        if w[i] > 0.0 {
-            for c in 0..3 {
-                x[3 * i + c] += dt * v[3 * i + c];
+    for ((xi, vi), &wi) in x.chunks_exact_mut(3).zip(v.chunks_exact(3)).zip(w) {
+        if wi > 0.0 {
+            for (xc, vc) in xi.iter_mut().zip(vi) {
+                *xc += dt * vc;
             }
         }
     }
@@ -273,15 +271,12 @@ pub fn update_velocities(
     dt: f32,
 ) {
     let inv = 1.0 / dt;
-    for i in 0..w.len() {
-        for c in 0..3 {
-            let k = 3 * i + c;
-            v[k] = if w[i] > 0.0 {
-                v[k] + (x[k] - x_pred[k]) * inv
-            } else {
-                (x[k] - x_prev[k]) * inv
-            };
-        }
+    for (k, vk) in v.iter_mut().enumerate() {
+        *vk = if w[k / 3] > 0.0 {
+            *vk + (x[k] - x_pred[k]) * inv
+        } else {
+            (x[k] - x_prev[k]) * inv
+        };
     }
 }
 

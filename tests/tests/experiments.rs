@@ -154,9 +154,7 @@ fn gallbladder_volume() {
         .series
         .iter()
         .find(|s| {
-            s.params
-                .iter()
-                .any(|p| *p == ("global_volume", Param::Bool(true)))
+            s.params.contains(&("global_volume", Param::Bool(true)))
         })
         .expect("run with the global volume");
     let worst = col(with, "volume_ratio")
@@ -168,9 +166,7 @@ fn gallbladder_volume() {
         .series
         .iter()
         .find(|s| {
-            s.params
-                .iter()
-                .any(|p| *p == ("global_volume", Param::Bool(false)))
+            s.params.contains(&("global_volume", Param::Bool(false)))
         })
         .expect("run without it");
     let lost = col(without, "volume_ratio")
@@ -191,9 +187,7 @@ fn recovery() {
         .series
         .iter()
         .find(|s| {
-            s.params
-                .iter()
-                .any(|p| *p == ("model", Param::Text("xpbd+msd".into())))
+            s.params.contains(&("model", Param::Text("xpbd+msd".into())))
         })
         .expect("method run");
     let (t, e) = (col(method, "time"), col(method, "max_error"));
@@ -207,8 +201,8 @@ fn recovery() {
         ex.figure("xpbd+msd_volume_ratio_when_released").unwrap() < 0.0,
         "released inverted"
     );
-    assert!(ex.series.iter().any(|s| s
-        .params
+    assert!(ex
+        .series
         .iter()
-        .any(|p| *p == ("model", Param::Text("msd".into())))));
+        .any(|s| s.params.contains(&("model", Param::Text("msd".into())))));
 }

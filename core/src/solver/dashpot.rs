@@ -18,6 +18,10 @@
 //! velocities, it vanishes at rest and never shifts an equilibrium. All buffers are
 //! preallocated; the solve allocates nothing.
 
+// The solve walks five parallel arrays with one index; zipping them all would hide
+// the algebra, so index loops are kept here on purpose.
+#![allow(clippy::needless_range_loop)]
+
 use viscera_simd::SpringParams;
 
 /// Relative residual at which the solve stops.
