@@ -1,0 +1,81 @@
+//! `World::step` allocates nothing: after the scene is built, stepping the default
+//! scene (springs, implicit dashpots, every constraint kind but planes, moving
+//! attachment targets) and a scene with planes and kinematic nodes makes no heap
+//! allocation at all.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+struct Counting;
+
+static COUNTING: AtomicBool = AtomicBool::new(false);
+static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
+// SAFETY: every call is forwarded unchanged to the system allocator; the counter has
+// no effect on the memory handed out.
+#[allow(unsafe_code)]
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        if COUNTING.load(Ordering::Relaxed) {
+            ALLOCS.fetch_add(1, Ordering::Relaxed);
+        }
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: same contract as the caller's.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        if COUNTING.load(Ordering::Relaxed) {
+            ALLOCS.fetch_add(1, Ordering::Relaxed);
+        }
+        // SAFETY: same contract as the caller's.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn count(f: impl FnOnce()) -> usize {
+    ALLOCS.store(0, Ordering::Relaxed);
+    COUNTING.store(true, Ordering::Relaxed);
+    f();
+    COUNTING.store(false, Ordering::Relaxed);
+    ALLOCS.load(Ordering::Relaxed)
+}
+
+#[test]
+fn stepping_allocates_nothing() {
+    use viscera::experiments::{cube_material, cube_scene};
+    use viscera::glam::Vec3;
+    use viscera::scenes::DefaultScene;
+    use viscera::SolverSettings;
+
+    let mut scene = DefaultScene::new();
+    scene.world.step();
+    let n = count(|| {
+        for _ in 0..20 {
+            let t = scene.world.time() + 1.0 / 60.0;
+            scene.drive(t);
+            scene.world.step();
+        }
+    });
+    assert_eq!(n, 0, "default scene: {n} allocations in 20 frames");
+
+    let (mut cube, test) = cube_scene(&cube_material(1.0), SolverSettings::default(), true);
+    cube.step();
+    let x0 = cube.positions()[test.0 as usize];
+    let n = count(|| {
+        for k in 0..20 {
+            cube.set_kinematic_target(test, x0 - Vec3::Z * (k as f32 * 1e-4))
+                .expect("kinematic");
+            cube.step();
+        }
+    });
+    assert_eq!(
+        n, 0,
+        "cube with a kinematic node: {n} allocations in 20 frames"
+    );
+}
