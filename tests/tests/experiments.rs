@@ -153,9 +153,7 @@ fn gallbladder_volume() {
     let with = ex
         .series
         .iter()
-        .find(|s| {
-            s.params.contains(&("global_volume", Param::Bool(true)))
-        })
+        .find(|s| s.params.contains(&("global_volume", Param::Bool(true))))
         .expect("run with the global volume");
     let worst = col(with, "volume_ratio")
         .iter()
@@ -165,9 +163,7 @@ fn gallbladder_volume() {
     let without = ex
         .series
         .iter()
-        .find(|s| {
-            s.params.contains(&("global_volume", Param::Bool(false)))
-        })
+        .find(|s| s.params.contains(&("global_volume", Param::Bool(false))))
         .expect("run without it");
     let lost = col(without, "volume_ratio")
         .iter()
@@ -187,7 +183,8 @@ fn recovery() {
         .series
         .iter()
         .find(|s| {
-            s.params.contains(&("model", Param::Text("xpbd+msd".into())))
+            s.params
+                .contains(&("model", Param::Text("xpbd+msd".into())))
         })
         .expect("method run");
     let (t, e) = (col(method, "time"), col(method, "max_error"));
