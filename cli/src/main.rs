@@ -104,6 +104,9 @@ fn run(json: bool, frames: Option<usize>) -> ExitCode {
         println!("{v}");
     } else {
         println!("viscera default scene: liver (solid) + gallbladder (hollow), scripted grasp");
+        for warning in &scene.report.warnings {
+            println!("  note: {warning}");
+        }
         println!("  nodes        {}", w.nodes().len());
         println!("  springs      {}", w.springs().len());
         println!(

@@ -28,6 +28,8 @@ pub struct DefaultScene {
     pub grasp_rest: Vec<Vec3>,
     /// Frames the scripted run lasts (5 s at 60 frames per second).
     pub frames: usize,
+    /// What the builder reported (warnings included).
+    pub report: crate::BuildReport,
 }
 
 /// Offset (m) of the grasp targets from rest at time `t` (s): rest, then a smooth
@@ -69,12 +71,13 @@ impl DefaultScene {
             iterations: 4,
             ..SolverSettings::default()
         });
-        let (world, _) = scene.build().expect("the default scene is valid");
+        let (world, report) = scene.build().expect("the default scene is valid");
         Self {
             world,
             grasp,
             grasp_rest,
             frames: 300,
+            report,
         }
     }
 

@@ -13,7 +13,9 @@
 //! - **Kinetic energy** `Σ ½ m v²` over dynamic nodes.
 //! - **Constraint violation**, per kind.
 //! - **Stability**: where the explicit spring pass stands against its stability bounds
-//!   (`Δt² k (w_i + w_j) < 4` elastic, `Δt b1 (w_i + w_j) < 2` dashpot).
+//!   (`Δt² λ_max(M⁻¹K) < 4` elastic, `Δt λ_max(M⁻¹B) < 2` dashpot, with Gershgorin
+//!   bounds of the eigenvalues: per node, the sum over its springs of
+//!   `k (w_i + √(w_i w_j))`).
 
 use crate::constraints::AttachmentId;
 use crate::data::{NodeId, NodeKind, Nodes, Springs};
@@ -146,10 +148,15 @@ pub struct Violations {
 /// have to hold the body).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Stability {
-    /// `max Δt² k2 (w_i + w_j) / 4` over springs.
+    /// `Δt² λ / 4` with `λ` a Gershgorin bound of the largest eigenvalue of
+    /// `M⁻¹ K` (the rows of `W^½ K W^½`): `max_i Σ_{springs at i} k (w_i + √(w_i w_j))`,
+    /// with `k` each spring's slope at the current state (plus `k_m`).
     pub elastic: f32,
-    /// `max Δt b1 (w_i + w_j) / 2` over springs (explicit dashpot mode only; the
-    /// implicit mode has no bound and reports 0).
+    /// The same with every spring at the largest slope of its law (`k2 + k_m`): where
+    /// the scene stands once its springs reach their linear range.
+    pub elastic_worst: f32,
+    /// `Δt λ / 2` with `λ = max_i Σ_{springs at i} b1 (w_i + √(w_i w_j))` (explicit
+    /// dashpot mode only; the implicit mode has no such bound and reports 0).
     pub dashpot: f32,
 }
 
@@ -158,15 +165,15 @@ impl Stability {
     #[must_use]
     pub fn warnings(&self) -> Vec<String> {
         let mut w = Vec::new();
-        if self.elastic > 1.0 {
+        if self.elastic_worst > 1.0 {
             w.push(format!(
-                "spring stiffness is {:.2}x past the explicit stability bound (dt^2 k (wi+wj) < 4): raise substeps",
-                self.elastic
+                "springs in their linear range would be {:.2}x past the explicit stability bound (dt^2 lambda_max(M^-1 K) < 4; {:.2}x at the current state): raise substeps to stay clear of jitter",
+                self.elastic_worst, self.elastic
             ));
         }
         if self.dashpot > 1.0 {
             w.push(format!(
-                "spring dashpot b1 is {:.2}x past the explicit stability bound (dt b1 (wi+wj) < 2): raise substeps",
+                "spring dashpot b1 is {:.2}x past the explicit stability bound (dt max_i sum b1 (wi+wj) < 2): raise substeps",
                 self.dashpot
             ));
         }
@@ -519,13 +526,34 @@ impl World {
         let dt = self.settings.substep_dt();
         let (sp, w) = (&self.sys.springs, &self.sys.nodes.inv_masses);
         let explicit = self.settings.dashpot == crate::solver::Dashpot::Explicit;
+        // Gershgorin bound of the mass-weighted stiffness (and dashpot) matrix: a
+        // node's springs add up, so the bound is taken per node over all its springs.
+        let n = self.sys.nodes.len();
+        let x = &self.sys.nodes.positions;
+        let (mut k_row, mut k_worst, mut b_row) =
+            (vec![0.0_f32; n], vec![0.0_f32; n], vec![0.0_f32; n]);
+        for s in 0..sp.len() {
+            let (i, j) = (sp.a[s] as usize, sp.b[s] as usize);
+            let e = (x[j] - x[i]).length() - sp.rest_lengths[s];
+            let k_now =
+                viscera_simd::elastic_slope(e, sp.k1[s], sp.k2[s]) + sp.maxwell_stiffness[s];
+            let k = sp.k2[s] + sp.maxwell_stiffness[s];
+            let (oi, oj) = (w[i] + (w[i] * w[j]).sqrt(), w[j] + (w[i] * w[j]).sqrt());
+            k_row[i] += oi * k_now;
+            k_row[j] += oj * k_now;
+            k_worst[i] += oi * k;
+            k_worst[j] += oj * k;
+            b_row[i] += oi * sp.b1[s];
+            b_row[j] += oj * sp.b1[s];
+        }
         let mut s = Stability::default();
-        for k in 0..sp.len() {
-            let ws = w[sp.a[k] as usize] + w[sp.b[k] as usize];
-            let k_max = sp.k2[k] + sp.maxwell_stiffness[k];
-            s.elastic = s.elastic.max(dt * dt * k_max * ws / 4.0);
-            if explicit {
-                s.dashpot = s.dashpot.max(dt * sp.b1[k] * ws / 2.0);
+        for i in 0..n {
+            if w[i] > 0.0 {
+                s.elastic = s.elastic.max(dt * dt * k_row[i] / 4.0);
+                s.elastic_worst = s.elastic_worst.max(dt * dt * k_worst[i] / 4.0);
+                if explicit {
+                    s.dashpot = s.dashpot.max(dt * b_row[i] / 2.0);
+                }
             }
         }
         s

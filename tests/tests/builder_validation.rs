@@ -1019,6 +1019,12 @@ fn valid_procedural_scene_builds_with_empty_report() {
         &Material::soft_tissue(),
     );
     s.plane(Vec3::Z, -0.01, 0.0);
+    // Enough substeps to stay inside the springs' explicit stability bound, so the
+    // report has nothing to say.
+    s.settings(viscera::SolverSettings {
+        substeps: 16,
+        ..viscera::SolverSettings::default()
+    });
     let (mut world, report) = s.build().expect("valid scene");
     assert_eq!(report, BuildReport::default());
     assert_eq!(world.bodies().len(), 4);

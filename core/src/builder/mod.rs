@@ -66,8 +66,37 @@ pub struct SceneBuilder {
     attachments: Vec<(u32, u32, Vec3, f32)>,
     planes: Vec<(Vec3, f32, f32)>,
     settings: SolverSettings,
-    /// References to bodies that do not exist: (what, body index).
-    bad_bodies: Vec<(&'static str, u32)>,
+    /// Pins, kinematic marks, loads and mass overrides, applied to their bodies at
+    /// build time (so a body may be referred to before it is added).
+    marks: Vec<(u32, Mark)>,
+}
+
+#[derive(Clone, Debug)]
+enum Mark {
+    Pin(Vec<u32>),
+    Kinematic(Vec<u32>),
+    Load(u32, Vec3),
+    Mass(u32, f32),
+}
+
+impl Mark {
+    fn what(&self) -> &'static str {
+        match self {
+            Self::Pin(_) => "pin",
+            Self::Kinematic(_) => "kinematic mark",
+            Self::Load(..) => "load",
+            Self::Mass(..) => "mass override",
+        }
+    }
+
+    fn apply(&self, d: &mut BodyDesc) {
+        match self {
+            Self::Pin(n) => d.pins.extend_from_slice(n),
+            Self::Kinematic(n) => d.kinematic.extend_from_slice(n),
+            Self::Load(n, f) => d.loads.push((*n, *f)),
+            Self::Mass(n, m) => d.masses.push((*n, *m)),
+        }
+    }
 }
 
 impl SceneBuilder {
@@ -118,10 +147,6 @@ impl SceneBuilder {
         self.push_body(name, shape, material)
     }
 
-    fn desc(&mut self, body: BodyId) -> Option<&mut BodyDesc> {
-        self.bodies.get_mut(body.0 as usize)
-    }
-
     fn node_count(&self, body: BodyId) -> usize {
         self.bodies
             .get(body.0 as usize)
@@ -145,7 +170,7 @@ impl SceneBuilder {
     /// Pin nodes (body-local indices) of `body`. Unknown bodies or nodes are reported
     /// by [`build`](Self::build).
     pub fn pin(&mut self, body: BodyId, nodes: &[u32]) -> &mut Self {
-        self.bodies_or_bad("pin", body, |d| d.pins.extend_from_slice(nodes));
+        self.marks.push((body.0, Mark::Pin(nodes.to_vec())));
         self
     }
 
@@ -162,22 +187,20 @@ impl SceneBuilder {
     /// Mark nodes of `body` kinematic: the caller moves them with
     /// [`World::set_kinematic_target`].
     pub fn kinematic(&mut self, body: BodyId, nodes: &[u32]) -> &mut Self {
-        self.bodies_or_bad("kinematic mark", body, |d| {
-            d.kinematic.extend_from_slice(nodes);
-        });
+        self.marks.push((body.0, Mark::Kinematic(nodes.to_vec())));
         self
     }
 
     /// A constant external force (N) on a node of `body` (changeable later with
     /// [`World::set_external_force`]).
     pub fn load(&mut self, body: BodyId, node: u32, force: Vec3) -> &mut Self {
-        self.bodies_or_bad("load", body, |d| d.loads.push((node, force)));
+        self.marks.push((body.0, Mark::Load(node, force)));
         self
     }
 
     /// Override the lumped mass (kg) of a node of `body`.
     pub fn node_mass(&mut self, body: BodyId, node: u32, mass: f32) -> &mut Self {
-        self.bodies_or_bad("mass override", body, |d| d.masses.push((node, mass)));
+        self.marks.push((body.0, Mark::Mass(node, mass)));
         self
     }
 
@@ -201,35 +224,40 @@ impl SceneBuilder {
         self
     }
 
-    fn bodies_or_bad(&mut self, what: &'static str, body: BodyId, f: impl FnOnce(&mut BodyDesc)) {
-        match self.desc(body) {
-            Some(d) => f(d),
-            None => self.bad_bodies.push((what, body.0)),
-        }
-    }
-
     /// Validate and build the world.
     ///
     /// # Errors
     /// The first problem found, naming the body and the element or node.
     pub fn build(&self) -> Result<(World, BuildReport), BuildError> {
         self.settings.validate()?;
-        if let Some(&(what, body)) = self.bad_bodies.first() {
-            return Err(BuildError::BodyOutOfRange {
-                what,
-                body,
-                body_count: self.bodies.len(),
-            });
+        let mut descs = self.bodies.clone();
+        for (body, mark) in &self.marks {
+            let Some(d) = descs.get_mut(*body as usize) else {
+                return Err(BuildError::BodyOutOfRange {
+                    what: mark.what(),
+                    body: *body,
+                    body_count: self.bodies.len(),
+                });
+            };
+            mark.apply(d);
         }
         let mut sys = System::default();
         let mut bodies = Vec::with_capacity(self.bodies.len());
         let mut report = BuildReport::default();
-        for (b, desc) in self.bodies.iter().enumerate() {
+        for (b, desc) in descs.iter().enumerate() {
             let body = validate::add_body(&mut sys, b as u32, desc, &mut report)?;
             bodies.push(body);
         }
         for (n, (normal, offset, alpha)) in self.planes.iter().enumerate() {
-            if !(normal.is_finite() && normal.length() > 1e-6 && offset.is_finite()) {
+            // Scale by the largest component first, so a huge but finite normal does
+            // not overflow to an infinite length.
+            let big = normal.abs().max_element();
+            let unit = if big.is_finite() && big > 0.0 {
+                (*normal / big).normalize_or_zero()
+            } else {
+                Vec3::ZERO
+            };
+            if !(unit != Vec3::ZERO && offset.is_finite()) {
                 return Err(BuildError::InvalidValue {
                     what: format!("plane {n}"),
                     reason: "normal must be finite and non-zero, offset finite",
@@ -241,7 +269,7 @@ impl SceneBuilder {
                     reason: "compliance must be finite and >= 0",
                 });
             }
-            sys.planes.push(*normal, *offset, *alpha, sys.nodes.len());
+            sys.planes.push(unit, *offset, *alpha, sys.nodes.len());
         }
         for &(b, node, target, alpha) in &self.attachments {
             let Some(body) = bodies.get(b as usize) else {

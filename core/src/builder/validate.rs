@@ -135,6 +135,31 @@ fn check_closed(ctx: &Ctx<'_>, tris: &[[u32; 3]]) -> Result<(), BuildError> {
     Ok(())
 }
 
+/// The connected piece (by shared nodes) of every triangle, as a small integer.
+fn surface_pieces(node_count: usize, tris: &[[u32; 3]]) -> Vec<usize> {
+    // Union-find over nodes.
+    let mut parent: Vec<usize> = (0..node_count).collect();
+    fn find(p: &mut [usize], mut i: usize) -> usize {
+        while p[i] != i {
+            p[i] = p[p[i]];
+            i = p[i];
+        }
+        i
+    }
+    for t in tris {
+        let r0 = find(&mut parent, t[0] as usize);
+        for &k in &t[1..] {
+            let r = find(&mut parent, k as usize);
+            if r != r0 {
+                parent[r] = r0;
+            }
+        }
+    }
+    tris.iter()
+        .map(|t| find(&mut parent, t[0] as usize))
+        .collect()
+}
+
 fn check_material(ctx: &Ctx<'_>, m: &Material) -> Result<(), BuildError> {
     m.check()
         .map_err(|(field, value, reason)| BuildError::InvalidMaterial {
@@ -283,17 +308,21 @@ pub(super) fn add_body(
     }
     if kind == BodyKind::Hollow && m.volume_compliance.is_some() {
         check_closed(&ctx, &tris)?;
-        let s: f64 = tris
-            .iter()
-            .map(|t| {
-                let [a, bb, c] = t.map(|i| positions[i as usize].as_dvec3());
-                a.cross(bb).dot(c)
-            })
-            .sum();
-        if s < 0.0 {
-            for t in &mut tris {
-                t.swap(1, 2);
+        // Orientation is judged per connected piece: a piece wound inward is flipped.
+        let pieces = surface_pieces(n, &tris);
+        let mut signed = vec![0.0_f64; n];
+        for (t, tri) in tris.iter().enumerate() {
+            let [a, bb, c] = tri.map(|i| positions[i as usize].as_dvec3());
+            signed[pieces[t]] += a.cross(bb).dot(c);
+        }
+        let mut flipped = false;
+        for (t, tri) in tris.iter_mut().enumerate() {
+            if signed[pieces[t]] < 0.0 {
+                tri.swap(1, 2);
+                flipped = true;
             }
+        }
+        if flipped {
             report.flipped_surfaces.push(b);
         }
     }
@@ -333,19 +362,27 @@ pub(super) fn add_body(
         }
         masses[node as usize] = mass;
     }
-    if let Some(i) = masses.iter().position(|&w| !(w.is_finite() && w > 0.0)) {
-        if matches!(desc.shape, Shape::Custom { .. }) {
-            return Err(BuildError::InvalidMass {
+    // A node no element uses has no mass of its own; report that before any mass
+    // problem (a mass override does not turn it into a body part).
+    if !matches!(desc.shape, Shape::Custom { .. }) {
+        let mut used = vec![false; n];
+        for &i in tets.iter().flatten().chain(tris.iter().flatten()) {
+            used[i as usize] = true;
+        }
+        if let Some(i) = used.iter().position(|u| !u) {
+            return Err(BuildError::UnusedNode {
                 body: b,
                 name: ctx.name(),
                 node: i as u32,
-                mass: masses[i],
             });
         }
-        return Err(BuildError::UnusedNode {
+    }
+    if let Some(i) = masses.iter().position(|&w| !(w.is_finite() && w > 0.0)) {
+        return Err(BuildError::InvalidMass {
             body: b,
             name: ctx.name(),
             node: i as u32,
+            mass: masses[i],
         });
     }
     check_node_refs(&ctx, "pin", desc.pins.iter().copied(), n)?;
