@@ -63,7 +63,7 @@ use libfuzzer_sys::fuzz_target;
 use viscera::geometry::procedural::{box_tets, icosphere};
 use viscera::geometry::{TetMesh, TriMesh};
 use viscera::glam::Vec3;
-use viscera::{BodyId, Dashpot, Material, SceneBuilder, SolverSettings, StrainLimit, World};
+use viscera::{BodyId, Dashpot, Material, SceneBuilder, SolverSettings, StrainLimit};
 
 struct Input<'a> {
     bytes: &'a [u8],
@@ -360,53 +360,6 @@ fn decode(inp: &mut Input<'_>) -> (SceneBuilder, usize) {
     let frames = usize::from(inp.byte() % 6);
     (s, frames)
 }
-
-/// A sufficient bound for the explicit spring pass, as a ratio (stable below 1).
-///
-/// `World::stability` checks each spring against its own two nodes; a mesh node's
-/// springs add up, so this takes the column sums of `M⁻¹K` (Gershgorin), with the cubic
-/// term's tangent `3 k1 e²` at the largest extension the scene allows (the strain
-/// limit, or the farthest attachment pull if larger; unbounded without a strain
-/// limit), and the same for explicit dashpots.
-fn network_ratio(world: &World) -> f32 {
-    let dt = world.settings().substep_dt();
-    let explicit = world.settings().dashpot == Dashpot::Explicit;
-    let sys = world.system();
-    let (sp, sl, att) = (&sys.springs, &sys.strain_limits, &sys.attachments);
-    let w = &sys.nodes.inv_masses;
-    let x = world.positions();
-    let pull = (0..att.len())
-        .map(|k| (att.targets[k] - x[att.nodes[k] as usize]).length())
-        .fold(0.0f32, f32::max);
-    let mut elastic = vec![0.0f32; w.len()];
-    let mut dashpot = vec![0.0f32; w.len()];
-    for k in 0..sp.len() {
-        let (a, b) = (sp.a[k] as usize, sp.b[k] as usize);
-        let limit = (0..sl.len())
-            .find(|&j| (sl.a[j], sl.b[j]) == (sp.a[k], sp.b[k]))
-            .map(|j| sl.max_stretch[j].max(sl.max_compression[j]));
-        let cubic = match limit {
-            _ if sp.k1[k] == 0.0 => 0.0,
-            Some(l) => {
-                let e = (sp.rest_lengths[k] * l).max(pull);
-                3.0 * sp.k1[k] * e * e
-            }
-            None => f32::INFINITY,
-        };
-        let ws = w[a] + w[b];
-        let c = (sp.k2[k] + sp.maxwell_stiffness[k] + cubic) * ws;
-        elastic[a] += c;
-        elastic[b] += c;
-        if explicit {
-            dashpot[a] += sp.b1[k] * ws;
-            dashpot[b] += sp.b1[k] * ws;
-        }
-    }
-    let e = elastic.iter().fold(0.0f32, |m, &c| m.max(c)) * dt * dt / 4.0;
-    let d = dashpot.iter().fold(0.0f32, |m, &c| m.max(c)) * dt / 2.0;
-    e.max(d)
-}
-
 fuzz_target!(|data: &[u8]| {
     let mut inp = Input {
         bytes: data,
@@ -428,14 +381,14 @@ fuzz_target!(|data: &[u8]| {
         world.positions().iter().all(|p| p.is_finite()),
         "an accepted scene has a non-finite position"
     );
-    let checked = inp.bounded && network_ratio(&world) <= 1.0;
+    let checked = inp.bounded && viscera_tests::sufficient_stability_ratio(&world) <= 1.0;
     if debug {
         eprintln!(
             "built: {} bodies, {} nodes, {report:?}; {frames} frames; bounded {}, ratio {}, checked {checked}",
             world.bodies().len(),
             world.positions().len(),
             inp.bounded,
-            network_ratio(&world)
+            viscera_tests::sufficient_stability_ratio(&world)
         );
     }
     for frame in 0..frames {

@@ -494,56 +494,6 @@ fn bounded(scene: &Scene) -> bool {
             .settings
             .is_none_or(|s| within(s.frame_dt, 1e-3, 0.02) && within3(s.gravity, -20.0, 20.0))
 }
-
-/// A sufficient bound for the explicit spring pass, as a ratio (stable below 1).
-///
-/// [`viscera::World::stability`] checks each spring against its two nodes alone
-/// (`Δt² k (w_i + w_j) < 4`), which a mesh can fail well below 1: a shell of linear
-/// springs whose per-spring ratio is 0.4 diverges, because a node's springs add up.
-/// This bound takes the column sums of `M⁻¹K` (Gershgorin: every eigenvalue is below
-/// the largest `Σ_springs k (w_i + w_j)` at a node) and, for the cubic term, the
-/// tangent stiffness `k2 + 3 k1 e²` at the largest extension the scene allows: the
-/// strain limit, or the farthest attachment pull if that is larger. A body with a
-/// cubic term and no strain limit has no bound (infinite ratio).
-fn network_ratio(world: &viscera::World) -> f32 {
-    let dt = world.settings().substep_dt();
-    let explicit = world.settings().dashpot == Dashpot::Explicit;
-    let sys = world.system();
-    let (sp, sl, att) = (&sys.springs, &sys.strain_limits, &sys.attachments);
-    let w = &sys.nodes.inv_masses;
-    let x = world.positions();
-    let pull = (0..att.len())
-        .map(|k| (att.targets[k] - x[att.nodes[k] as usize]).length())
-        .fold(0.0f32, f32::max);
-    let mut elastic = vec![0.0f32; w.len()];
-    let mut dashpot = vec![0.0f32; w.len()];
-    for k in 0..sp.len() {
-        let (a, b) = (sp.a[k] as usize, sp.b[k] as usize);
-        let limit = (0..sl.len())
-            .find(|&j| (sl.a[j], sl.b[j]) == (sp.a[k], sp.b[k]))
-            .map(|j| sl.max_stretch[j].max(sl.max_compression[j]));
-        let cubic = match limit {
-            _ if sp.k1[k] == 0.0 => 0.0,
-            Some(l) => {
-                let e = (sp.rest_lengths[k] * l).max(pull);
-                3.0 * sp.k1[k] * e * e
-            }
-            None => f32::INFINITY,
-        };
-        let ws = w[a] + w[b];
-        let c = (sp.k2[k] + sp.maxwell_stiffness[k] + cubic) * ws;
-        elastic[a] += c;
-        elastic[b] += c;
-        if explicit {
-            dashpot[a] += sp.b1[k] * ws;
-            dashpot[b] += sp.b1[k] * ws;
-        }
-    }
-    let e = elastic.iter().fold(0.0f32, |m, &c| m.max(c)) * dt * dt / 4.0;
-    let d = dashpot.iter().fold(0.0f32, |m, &c| m.max(c)) * dt / 2.0;
-    e.max(d)
-}
-
 /// Build, and if the scene is accepted step it 3 frames. Returns whether it built and
 /// whether its positions had to stay finite (and did: a panic otherwise).
 fn build_and_step(scene: &Scene) -> Result<(bool, bool), TestCaseError> {
@@ -552,7 +502,7 @@ fn build_and_step(scene: &Scene) -> Result<(bool, bool), TestCaseError> {
     };
     // Whatever got through validation is finite.
     prop_assert!(world.positions().iter().all(|p| p.is_finite()));
-    let checked = bounded(scene) && network_ratio(&world) <= 1.0;
+    let checked = bounded(scene) && viscera_tests::sufficient_stability_ratio(&world) <= 1.0;
     for _ in 0..3 {
         world.step();
     }
