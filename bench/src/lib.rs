@@ -1,8 +1,8 @@
 //! Benchmark support for viscera: the scenes the benches step, built outside the
 //! timed loops.
 
+use glam::Vec3;
 use viscera::experiments::{cube_material, cube_scene};
-use viscera::glam::Vec3;
 use viscera::scenes::DefaultScene;
 use viscera::{SolverSettings, World};
 
@@ -26,4 +26,37 @@ pub fn cube_world() -> World {
         ..SolverSettings::default()
     };
     cube_scene(&cube_material(0.5), settings, false).0
+}
+
+/// Collision primitives for the broad-phase benchmark: `n` node spheres in a unit
+/// cube, sized so that each overlaps about six others (the density of a mesh's
+/// vertex spheres), plus `n` small triangles spread the same way.
+#[must_use]
+pub fn collision_boxes(
+    n: usize,
+    seed: u64,
+) -> (Vec<viscera::geometry::collide::Aabb>, Vec<[Vec3; 3]>) {
+    use viscera::geometry::collide::Aabb;
+    let mut state = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+    let mut unit = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 40) as f32 / (1u64 << 24) as f32
+    };
+    let s = (0.75 / n as f32).cbrt();
+    let mut boxes = Vec::with_capacity(n);
+    let mut tris = Vec::with_capacity(n);
+    for _ in 0..n {
+        let c = Vec3::new(unit(), unit(), unit());
+        let h = 0.5 * s * (0.5 + unit());
+        boxes.push(Aabb::new(c - Vec3::splat(h), c + Vec3::splat(h)));
+        let d = Vec3::new(unit(), unit(), unit()) * s;
+        tris.push([
+            c,
+            c + Vec3::new(s, 0.0, 0.0) + d * 0.1,
+            c + Vec3::new(0.0, s, 0.0) - d * 0.1,
+        ]);
+    }
+    (boxes, tris)
 }

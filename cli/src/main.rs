@@ -4,10 +4,12 @@
 use clap::{Parser, Subcommand};
 use serde_json::{json, Map, Value};
 use std::io::Write;
+use std::path::Path;
 use std::process::ExitCode;
 use std::time::Instant;
 use viscera::experiments::{self, Experiment, Param};
-use viscera::scenes::DefaultScene;
+use viscera::output::{self, render};
+use viscera::scenes::{DefaultScene, PHASES};
 
 /// Real-time soft-tissue deformation: viscoelastic mass-spring-dampers inside XPBD.
 #[derive(Parser)]
@@ -19,10 +21,12 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Step the embedded default scene (liver and gallbladder, the gallbladder's fundus
-    /// dragged by a scripted grasp) and print a summary: element counts, solver
-    /// settings, milliseconds per frame (median and 99th percentile), and the largest
-    /// volume error of any body over the run.
+    /// Step the embedded default scene, a laparoscopic cholecystectomy (liver,
+    /// gallbladder, the membrane between them, a grasper in three scripted phases: rest,
+    /// drag, clamp), and print a summary: element counts, solver settings, milliseconds
+    /// per frame (median and 99th percentile), per phase the physics and collision
+    /// milliseconds, contacts and tool force, the largest volume error and the deepest
+    /// penetration.
     Run {
         /// Print the summary as one JSON object.
         #[arg(long)]
@@ -30,6 +34,13 @@ enum Command {
         /// Frames to step (default: the scripted 300, i.e. 5 s).
         #[arg(long)]
         frames: Option<usize>,
+        /// Write every frame's organ and tool surfaces as VTK files (ParaView) into DIR.
+        #[arg(long, value_name = "DIR")]
+        vtk: Option<std::path::PathBuf>,
+        /// Render four moments of the run (one per phase and the end) side by side
+        /// into a PNG picture.
+        #[arg(long, value_name = "FILE")]
+        png: Option<std::path::PathBuf>,
     },
     /// Reproduce one of the seed paper's experiments: nonlinearity, creep, relaxation,
     /// beam-volume, gallbladder-volume, recovery (or "all"). Prints the acceptance
@@ -49,7 +60,12 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
-        Command::Run { json, frames } => run(json, frames),
+        Command::Run {
+            json,
+            frames,
+            vtk,
+            png,
+        } => run(json, frames, vtk.as_deref(), png.as_deref()),
         Command::Experiment { name, json, csv } => experiment(&name, json, csv.as_deref()),
     }
 }
@@ -62,19 +78,75 @@ fn percentile(sorted: &[f64], q: f64) -> f64 {
     sorted[k.min(sorted.len() - 1)]
 }
 
-fn run(json: bool, frames: Option<usize>) -> ExitCode {
+#[derive(Default)]
+struct PhaseStats {
+    frames: usize,
+    physics_ms: Vec<f64>,
+    collision_ms: Vec<f64>,
+    contacts: f64,
+    tool_force: [f64; 3],
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    percentile(v, 0.5)
+}
+
+fn run(json: bool, frames: Option<usize>, vtk: Option<&Path>, png: Option<&Path>) -> ExitCode {
     let mut scene = DefaultScene::new();
     let frames = frames.unwrap_or(scene.frames);
+    let (w_px, h_px) = (480, 360);
+    let camera = render::world_camera(&scene.world, w_px, h_px);
+    let shots: Vec<usize> = [0.5, 2.5, 4.5, 5.0]
+        .iter()
+        .map(|t| ((t * 60.0) as usize).clamp(1, frames.max(1)))
+        .collect();
+    let mut pictures = Vec::new();
     let mut ms = Vec::with_capacity(frames);
     let mut max_volume_error = 0.0_f64;
+    let mut max_penetration = 0.0_f32;
+    let mut phases: Vec<PhaseStats> = PHASES.iter().map(|_| PhaseStats::default()).collect();
     for _ in 0..frames {
         let t = scene.world.time() + f64::from(scene.world.settings().frame_dt);
         scene.drive(t);
         let start = Instant::now();
         scene.world.step();
-        ms.push(start.elapsed().as_secs_f64() * 1e3);
-        for b in 0..scene.world.bodies().len() {
+        let total = start.elapsed().as_secs_f64() * 1e3;
+        ms.push(total);
+        let stats = scene.world.contact_stats();
+        max_penetration = max_penetration.max(stats.max_penetration);
+        let k = PHASES
+            .iter()
+            .position(|p| t <= p.end + 1e-9)
+            .unwrap_or(PHASES.len() - 1);
+        let ph = &mut phases[k];
+        let coll = stats.collision_seconds * 1e3;
+        ph.frames += 1;
+        ph.collision_ms.push(coll);
+        ph.physics_ms.push(total - coll);
+        ph.contacts += stats.active as f64;
+        let (f, _) = scene.world.tool_wrench(scene.tool);
+        for c in 0..3 {
+            ph.tool_force[c] += f64::from(f[c]);
+        }
+        for b in 0..2 {
             max_volume_error = max_volume_error.max((scene.world.volume_ratio(b) - 1.0).abs());
+        }
+        let frame = scene.world.frame() as usize;
+        if let Some(dir) = vtk {
+            if let Err(e) = output::write_world_surfaces(dir, frame, &scene.world) {
+                eprintln!("error: cannot write VTK files into {}: {e}", dir.display());
+                return ExitCode::from(2);
+            }
+        }
+        if png.is_some() && shots.contains(&frame) {
+            pictures.push(render::render_world_from(&scene.world, &camera, w_px, h_px));
+        }
+    }
+    if let Some(path) = png {
+        if let Err(e) = render::tile(&pictures, 2, render::BACKGROUND).save_png(path) {
+            eprintln!("error: cannot write {}: {e}", path.display());
+            return ExitCode::from(2);
         }
     }
     let finite = scene.world.positions().iter().all(|p| p.is_finite());
@@ -89,7 +161,22 @@ fn run(json: bool, frames: Option<usize>) -> ExitCode {
         "attachment": sys.attachments.len(),
         "plane": sys.planes.len(),
     });
-    let (median, p99) = (percentile(&ms, 0.5), percentile(&ms, 0.99));
+    let (median_ms, p99) = (percentile(&ms, 0.5), percentile(&ms, 0.99));
+    let phase_json: Vec<Value> = PHASES
+        .iter()
+        .zip(&mut phases)
+        .map(|(p, st)| {
+            let n = st.frames.max(1) as f64;
+            json!({
+                "name": p.name,
+                "frames": st.frames,
+                "physics_ms": median(&mut st.physics_ms),
+                "collision_ms": median(&mut st.collision_ms),
+                "contacts": st.contacts / n,
+                "tool_force": [st.tool_force[0] / n, st.tool_force[1] / n, st.tool_force[2] / n],
+            })
+        })
+        .collect();
     if json {
         let v = json!({
             "nodes": w.nodes().len(),
@@ -98,23 +185,38 @@ fn run(json: bool, frames: Option<usize>) -> ExitCode {
             "frames": frames,
             "substeps": s.substeps,
             "iterations": s.iterations,
-            "ms_per_frame": {"median": median, "p99": p99},
+            "ms_per_frame": {"median": median_ms, "p99": p99},
             "max_volume_error": max_volume_error,
+            "phases": phase_json,
+            "max_penetration": max_penetration,
+            "collision_primitives": {
+                "spheres": sys.colliders.sphere_nodes.len(),
+                "triangles": sys.colliders.triangles.len(),
+            },
         });
         println!("{v}");
     } else {
-        println!("viscera default scene: liver (solid) + gallbladder (hollow), scripted grasp");
+        println!("viscera default scene: laparoscopic cholecystectomy (liver, gallbladder, membrane, grasper)");
         for warning in &scene.report.warnings {
             println!("  note: {warning}");
         }
-        println!("  nodes        {}", w.nodes().len());
-        println!("  springs      {}", w.springs().len());
         println!(
-            "  constraints  strain limit {}, tet volume {}, surface volume {}, attachment {}",
+            "  nodes        {} (springs {}, {} of them membrane)",
+            w.nodes().len(),
+            w.springs().len(),
+            scene.membrane_springs
+        );
+        println!(
+            "  constraints  strain limit {}, tet volume {}, surface volume {}, attachment slots {}",
             sys.strain_limits.len(),
             sys.tet_volumes.len(),
             sys.surface_volumes.len(),
             sys.attachments.len()
+        );
+        println!(
+            "  collision    {} spheres, {} triangles",
+            sys.colliders.sphere_nodes.len(),
+            sys.colliders.triangles.len()
         );
         println!(
             "  solver       {} frames of {:.2} ms, {} substeps, {} iterations",
@@ -123,8 +225,25 @@ fn run(json: bool, frames: Option<usize>) -> ExitCode {
             s.substeps,
             s.iterations
         );
-        println!("  ms/frame     median {median:.3}, p99 {p99:.3}");
-        println!("  max volume error {:.3}%", 100.0 * max_volume_error);
+        println!("  ms/frame     median {median_ms:.3}, p99 {p99:.3}");
+        for p in &phase_json {
+            println!(
+                "  phase {:6} {:4} frames, physics {:.3} ms, collision {:.3} ms, {:.1} contacts, tool force [{:.3}, {:.3}, {:.3}] N",
+                p["name"].as_str().unwrap_or(""),
+                p["frames"],
+                p["physics_ms"].as_f64().unwrap_or(f64::NAN),
+                p["collision_ms"].as_f64().unwrap_or(f64::NAN),
+                p["contacts"].as_f64().unwrap_or(f64::NAN),
+                p["tool_force"][0].as_f64().unwrap_or(f64::NAN),
+                p["tool_force"][1].as_f64().unwrap_or(f64::NAN),
+                p["tool_force"][2].as_f64().unwrap_or(f64::NAN),
+            );
+        }
+        println!(
+            "  max volume error {:.3}%, max penetration {:.3} mm",
+            100.0 * max_volume_error,
+            1e3 * max_penetration
+        );
     }
     if finite {
         ExitCode::SUCCESS

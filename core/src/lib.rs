@@ -38,13 +38,16 @@ pub mod data;
 pub mod experiments;
 pub mod geometry;
 pub mod material;
+pub mod output;
 pub mod scenes;
 pub mod solver;
+pub mod tool;
 pub mod world;
 
-pub use builder::{BodyId, BuildError, BuildReport, SceneBuilder};
+pub use builder::{BodyId, BuildError, BuildReport, Collision, ContactParams, SceneBuilder};
 pub use data::{NodeId, NodeKind};
 pub use glam;
 pub use material::{Material, StrainLimit};
 pub use solver::{Dashpot, SolverSettings};
-pub use world::{World, WorldError};
+pub use tool::{ToolDesc, ToolId, ToolPart, ToolPose};
+pub use world::{ContactStats, World, WorldError};

@@ -21,6 +21,7 @@ use crate::constraints::AttachmentId;
 use crate::data::{NodeId, NodeKind, Nodes, Springs};
 use crate::material::Material;
 use crate::solver::{SettingsError, SolverSettings, System};
+use crate::tool::{Tool, ToolId, ToolPart, ToolPose};
 use glam::Vec3;
 use std::ops::Range;
 
@@ -109,6 +110,14 @@ pub enum WorldError {
         /// Given length.
         got: usize,
     },
+    /// No such tool.
+    #[error("tool {tool} does not exist (the world has {count})")]
+    NoSuchTool {
+        /// The tool.
+        tool: u32,
+        /// Tool count.
+        count: usize,
+    },
     /// No such plane.
     #[error("plane {plane} does not exist (the world has {count})")]
     NoSuchPlane {
@@ -126,6 +135,20 @@ pub enum WorldError {
     /// Bad settings.
     #[error(transparent)]
     Settings(#[from] SettingsError),
+}
+
+/// Contact statistics of the last frame (see [`World::contact_stats`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ContactStats {
+    /// Candidate pairs from the broad phase.
+    pub candidates: usize,
+    /// Contacts that carried load in the last substep.
+    pub active: usize,
+    /// Deepest penetration among the candidates (m).
+    pub max_penetration: f32,
+    /// Wall-clock time of collision handling in the last frame: broad phase plus the
+    /// contact projections (s).
+    pub collision_seconds: f64,
 }
 
 /// Constraint violation per kind at the current state.
@@ -186,16 +209,23 @@ impl Stability {
 pub struct World {
     sys: System,
     bodies: Vec<Body>,
+    tools: Vec<Tool>,
     settings: SolverSettings,
     time: f64,
     frame: u64,
 }
 
 impl World {
-    pub(crate) fn new(sys: System, bodies: Vec<Body>, settings: SolverSettings) -> Self {
+    pub(crate) fn new(
+        sys: System,
+        bodies: Vec<Body>,
+        tools: Vec<Tool>,
+        settings: SolverSettings,
+    ) -> Self {
         Self {
             sys,
             bodies,
+            tools,
             settings,
             time: 0.0,
             frame: 0,
@@ -291,13 +321,11 @@ impl World {
                 what: "kinematic target",
             });
         }
-        let k = self
-            .sys
-            .kinematic_nodes
-            .iter()
-            .position(|&i| i == node.0)
-            .ok_or(WorldError::NotKinematic { node: node.0 })?;
-        self.sys.kinematic_targets[k] = target;
+        let k = self.sys.kinematic_slot[node.0 as usize];
+        if k == u32::MAX {
+            return Err(WorldError::NotKinematic { node: node.0 });
+        }
+        self.sys.kinematic_targets[k as usize] = target;
         Ok(())
     }
 
@@ -369,6 +397,94 @@ impl World {
         }
         self.sys.plan.attachments = a.active.iter().any(|&x| x);
         Ok(())
+    }
+
+    /// The tools.
+    #[must_use]
+    pub fn tools(&self) -> &[Tool] {
+        &self.tools
+    }
+
+    /// Set where tool `id` must be at the end of the next frame: its spheres move
+    /// there over the frame's substeps. Closing the jaws below the grasp threshold
+    /// grasps the tissue between them, opening them past the release threshold lets
+    /// go (see [`crate::tool`]). A grasp event scans the nodes and may allocate; moving
+    /// a tool does not.
+    ///
+    /// # Errors
+    /// Unknown tool or a non-finite pose (nothing changes then).
+    pub fn set_tool_pose(&mut self, id: ToolId, pose: ToolPose) -> Result<(), WorldError> {
+        let count = self.tools.len();
+        let tool = self
+            .tools
+            .get_mut(id.0 as usize)
+            .ok_or(WorldError::NoSuchTool { tool: id.0, count })?;
+        if !pose.is_finite() {
+            return Err(WorldError::NonFinite { what: "tool pose" });
+        }
+        tool.pose = pose;
+        let sys = &mut self.sys;
+        for (s, &n) in tool.desc.spheres.iter().zip(&tool.nodes) {
+            let k = sys.kinematic_slot[n as usize] as usize;
+            sys.kinematic_targets[k] = pose.transform(&tool.desc, s.part, s.local);
+        }
+        if !tool.grasping && pose.opening < tool.desc.grasp_below {
+            grasp(sys, tool);
+        } else if tool.grasping && pose.opening > tool.desc.release_above {
+            for &slot in &tool.slots {
+                let k = slot.0 as usize;
+                sys.attachments.active[k] = false;
+                sys.attachments.lambdas[k] = 0.0;
+            }
+            tool.held.clear();
+            tool.grasping = false;
+        }
+        for (k, &(part, local)) in tool.held.iter().enumerate() {
+            let slot = tool.slots[k].0 as usize;
+            sys.attachments.targets[slot] = pose.transform(&tool.desc, part, local);
+        }
+        sys.plan.attachments = sys.attachments.active.iter().any(|&a| a);
+        Ok(())
+    }
+
+    /// Force (N) and torque (N·m, about the tool's origin) that the tissue exerts on
+    /// tool `id` over the last substep: contact impulses on its spheres plus the pull
+    /// of its grasp, over Δt². Zero for an unknown tool.
+    #[must_use]
+    pub fn tool_wrench(&self, id: ToolId) -> (Vec3, Vec3) {
+        let Some(tool) = self.tools.get(id.0 as usize) else {
+            return (Vec3::ZERO, Vec3::ZERO);
+        };
+        let dt = self.settings.substep_dt();
+        let inv_dt2 = 1.0 / (dt * dt);
+        let x = &self.sys.nodes.positions;
+        let o = tool.pose.position;
+        let (mut f, mut t) = (Vec3::ZERO, Vec3::ZERO);
+        for &n in &tool.nodes {
+            let fi = self.sys.impulses[n as usize] * inv_dt2;
+            f += fi;
+            t += (x[n as usize] - o).cross(fi);
+        }
+        for &slot in tool.slots.iter().take(tool.held.len()) {
+            let fi = self.attachment_force(slot);
+            f += fi;
+            t += (self.sys.attachments.substep_targets[slot.0 as usize] - o).cross(fi);
+        }
+        (f, t)
+    }
+
+    /// Contact statistics of the last frame: candidate pairs, contacts carrying load,
+    /// deepest penetration (m) at the current positions, and the wall-clock time of
+    /// collision handling (s).
+    #[must_use]
+    pub fn contact_stats(&self) -> ContactStats {
+        let c = &self.sys.contacts;
+        ContactStats {
+            candidates: c.len(),
+            active: c.active(),
+            max_penetration: c.max_penetration(&self.sys.colliders, &self.sys.nodes.positions),
+            collision_seconds: self.sys.collision_seconds,
+        }
     }
 
     /// Place every node at `positions` (m) with zero velocity: a prescribed
@@ -451,10 +567,7 @@ impl World {
             return Vec3::ZERO;
         }
         let dt = self.settings.substep_dt();
-        -self
-            .sys
-            .attachments
-            .force(k, &self.sys.nodes.positions, 1.0 / (dt * dt))
+        -self.sys.attachments.force(k, 1.0 / (dt * dt))
     }
 
     /// Current volume (m³) of body `b`: tet sum for solids, enclosed volume for hollow
@@ -558,4 +671,51 @@ impl World {
         }
         s
     }
+}
+
+/// Attach the tissue near the jaws of `tool` to its jaws.
+fn grasp(sys: &mut System, tool: &mut Tool) {
+    let x = &sys.nodes.positions;
+    let jaws: Vec<(usize, ToolPart)> = tool
+        .desc
+        .spheres
+        .iter()
+        .enumerate()
+        .filter(|(_, s)| s.part != ToolPart::Shaft)
+        .map(|(k, s)| (k, s.part))
+        .collect();
+    let mut found: Vec<(f32, u32, ToolPart)> = Vec::new();
+    for i in 0..sys.nodes.len() {
+        if sys.nodes.inv_masses[i] <= 0.0 {
+            continue;
+        }
+        let mut best: Option<(f32, ToolPart)> = None;
+        for &(k, part) in &jaws {
+            let c = x[tool.nodes[k] as usize];
+            let gap = (x[i] - c).length() - tool.desc.spheres[k].radius;
+            if gap < tool.desc.grasp_margin && best.is_none_or(|(g, _)| gap < g) {
+                best = Some((gap, part));
+            }
+        }
+        if let Some((gap, part)) = best {
+            found.push((gap, i as u32, part));
+        }
+    }
+    found.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    found.truncate(tool.slots.len());
+    tool.held.clear();
+    for (k, &(_, node, part)) in found.iter().enumerate() {
+        let slot = tool.slots[k].0 as usize;
+        let p = x[node as usize];
+        let a = &mut sys.attachments;
+        a.nodes[slot] = node;
+        a.targets[slot] = p;
+        a.start_targets[slot] = p;
+        a.substep_targets[slot] = p;
+        a.lambdas[slot] = 0.0;
+        a.active[slot] = true;
+        tool.held
+            .push((part, tool.pose.inverse_transform(&tool.desc, part, p)));
+    }
+    tool.grasping = !tool.held.is_empty();
 }

@@ -1,6 +1,6 @@
-//! `World::step` allocates nothing: after the scene is built, stepping the default
-//! scene (springs, implicit dashpots, every constraint kind but planes, moving
-//! attachment targets) and a scene with planes and kinematic nodes makes no heap
+//! `World::step` allocates nothing after warm-up: stepping the cholecystectomy scene
+//! (springs, implicit dashpots, every constraint kind, broad and narrow phase, a
+//! moving grasper holding tissue) and a scene with a kinematic node makes no heap
 //! allocation at all.
 
 use std::alloc::{GlobalAlloc, Layout, System};
@@ -53,16 +53,24 @@ fn stepping_allocates_nothing() {
     use viscera::scenes::DefaultScene;
     use viscera::SolverSettings;
 
+    // The cholecystectomy: warm up through the grasp (grasp events may allocate), then
+    // count over frames of the drag, with contacts, the grasp and the membrane active.
     let mut scene = DefaultScene::new();
-    scene.world.step();
+    let frame = |scene: &mut DefaultScene| {
+        let t = scene.world.time() + 1.0 / 60.0;
+        scene.drive(t);
+        scene.world.step();
+    };
+    for _ in 0..130 {
+        frame(&mut scene);
+    }
     let n = count(|| {
-        for _ in 0..20 {
-            let t = scene.world.time() + 1.0 / 60.0;
-            scene.drive(t);
-            scene.world.step();
+        for _ in 0..40 {
+            frame(&mut scene);
         }
     });
-    assert_eq!(n, 0, "default scene: {n} allocations in 20 frames");
+    assert!(scene.world.tools()[0].grasping, "counted while grasping");
+    assert_eq!(n, 0, "default scene: {n} allocations in 40 frames");
 
     let (mut cube, test) = cube_scene(&cube_material(1.0), SolverSettings::default(), true);
     cube.step();

@@ -20,6 +20,7 @@
 //! naming the body and element, and changes made on the way (re-oriented tets,
 //! flipped surfaces) are listed in the [`BuildReport`].
 
+mod collision;
 mod error;
 mod validate;
 
@@ -30,6 +31,7 @@ use crate::data::NodeKind;
 use crate::geometry::{TetMesh, TriMesh};
 use crate::material::Material;
 use crate::solver::{SolverSettings, System};
+use crate::tool::{ToolDesc, ToolId, ToolPose};
 use crate::world::{Body, World};
 use glam::Vec3;
 
@@ -69,6 +71,78 @@ pub struct SceneBuilder {
     /// Pins, kinematic marks, loads and mass overrides, applied to their bodies at
     /// build time (so a body may be referred to before it is added).
     marks: Vec<(u32, Mark)>,
+    /// Collision shapes per body.
+    collisions: Vec<(u32, Collision)>,
+    /// Tools: their body, description and starting pose.
+    tools: Vec<(u32, ToolDesc, ToolPose)>,
+    /// Springs between bodies: (body a, node a, body b, node b, material).
+    connections: Vec<(u32, u32, u32, u32, Material)>,
+    /// Contact compliance and friction.
+    contact: ContactParams,
+}
+
+/// How a body collides.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Collision {
+    /// Use the body's outer surface triangles (boundary of its tets, or its surface).
+    pub triangles: bool,
+    /// Use the surface's vertices as spheres of radius `thickness` (how surfaces touch
+    /// each other: vertex against triangle).
+    pub vertex_spheres: bool,
+    /// Collision margin (m) of the triangles and radius of the vertex spheres, ≥ 0.
+    pub thickness: f32,
+    /// Extra spheres: (body-local node, radius in m), e.g. a coarse set for a solid.
+    pub spheres: Vec<(u32, f32)>,
+    /// Whether the body collides with itself.
+    pub self_collision: bool,
+}
+
+impl Collision {
+    /// Collide through the surface: triangles, and the vertices as spheres of radius
+    /// `thickness`.
+    #[must_use]
+    pub fn surface(thickness: f32) -> Self {
+        Self {
+            triangles: true,
+            vertex_spheres: true,
+            thickness,
+            spheres: Vec::new(),
+            self_collision: false,
+        }
+    }
+
+    /// Collide through the given spheres only.
+    #[must_use]
+    pub fn spheres(spheres: Vec<(u32, f32)>) -> Self {
+        Self {
+            triangles: false,
+            vertex_spheres: false,
+            thickness: 0.0,
+            spheres,
+            self_collision: false,
+        }
+    }
+}
+
+/// Contact compliance and Coulomb friction, shared by every contact.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ContactParams {
+    /// Compliance (m/N), ≥ 0; 0 is a hard contact.
+    pub compliance: f32,
+    /// Static friction coefficient, ≥ 0 (0: no friction).
+    pub static_friction: f32,
+    /// Dynamic friction coefficient, in `[0, static_friction]`.
+    pub dynamic_friction: f32,
+}
+
+impl Default for ContactParams {
+    fn default() -> Self {
+        Self {
+            compliance: 0.0,
+            static_friction: 0.0,
+            dynamic_friction: 0.0,
+        }
+    }
 }
 
 #[derive(Clone, Debug)]
@@ -218,6 +292,64 @@ impl SceneBuilder {
         self
     }
 
+    /// Make `body` collide (with other colliding bodies and tools).
+    pub fn collide(&mut self, body: BodyId, collision: Collision) -> &mut Self {
+        self.collisions.push((body.0, collision));
+        self
+    }
+
+    /// Contact compliance and friction for the whole scene.
+    pub fn contact_params(&mut self, params: ContactParams) -> &mut Self {
+        self.contact = params;
+        self
+    }
+
+    /// A spring between node `node_a` of `body_a` and node `node_b` of `body_b`, with
+    /// the spring parameters (`k1`, `k2`, `b1`) of `material`: connective tissue such
+    /// as the membrane between two organs.
+    pub fn connect(
+        &mut self,
+        body_a: BodyId,
+        node_a: u32,
+        body_b: BodyId,
+        node_b: u32,
+        material: &Material,
+    ) -> &mut Self {
+        self.connections
+            .push((body_a.0, node_a, body_b.0, node_b, *material));
+        self
+    }
+
+    /// Add a tool at `pose`: its spheres become kinematic nodes of a body of its own
+    /// that collides with every colliding body; move it with
+    /// [`World::set_tool_pose`].
+    pub fn tool(&mut self, name: &str, desc: &ToolDesc, pose: ToolPose) -> ToolId {
+        let positions: Vec<Vec3> = desc
+            .spheres
+            .iter()
+            .map(|s| pose.transform(desc, s.part, s.local))
+            .collect();
+        let masses = vec![1.0e-3; positions.len()];
+        let material = Material {
+            springs: false,
+            strain_limit: None,
+            volume_compliance: None,
+            ..Material::soft_tissue()
+        };
+        let body = self.custom(name, &positions, &masses, &[], &material);
+        let all: Vec<u32> = (0..positions.len() as u32).collect();
+        self.kinematic(body, &all);
+        let spheres = desc
+            .spheres
+            .iter()
+            .enumerate()
+            .map(|(i, s)| (i as u32, s.radius))
+            .collect();
+        self.collide(body, Collision::spheres(spheres));
+        self.tools.push((body.0, desc.clone(), pose));
+        ToolId(self.tools.len() as u32 - 1)
+    }
+
     /// Solver settings.
     pub fn settings(&mut self, settings: SolverSettings) -> &mut Self {
         self.settings = settings;
@@ -304,8 +436,11 @@ impl SceneBuilder {
             }
             sys.attachments.push(g, target, alpha, 0.0);
         }
+        collision::add_connections(&mut sys, &bodies, &self.connections)?;
+        collision::add_colliders(&mut sys, &bodies, &self.collisions, self.contact)?;
+        let tools = collision::add_tools(&mut sys, &bodies, &self.tools)?;
         sys.refresh_plan();
-        let world = World::new(sys, bodies, self.settings);
+        let world = World::new(sys, bodies, tools, self.settings);
         report.warnings.extend(world.stability().warnings());
         Ok((world, report))
     }

@@ -31,6 +31,8 @@ pub struct Attachments {
     pub active: Vec<bool>,
     /// Multiplier λ of the current substep.
     pub lambdas: Vec<f32>,
+    /// Impulse `Σ ∇C Δλ` each attachment gave its node in the last recorded substep.
+    pub impulses: Vec<Vec3>,
 }
 
 impl Attachments {
@@ -57,6 +59,7 @@ impl Attachments {
         self.dampings.push(beta);
         self.active.push(true);
         self.lambdas.push(0.0);
+        self.impulses.push(Vec3::ZERO);
         id
     }
 
@@ -99,19 +102,21 @@ impl Attachments {
             x[i] += n * (w[i] * dl);
             if !imp.is_empty() {
                 imp[i] += n * dl;
+                self.impulses[k] += n * dl;
             }
         }
     }
 
-    /// Force `∇C λ / Δt²` (N) that attachment `k` exerts on its node.
+    /// Force (N) that attachment `k` exerted on its node over the last recorded
+    /// substep: its impulses `Σ ∇C Δλ` (with the gradients actually used) over Δt².
     #[must_use]
-    pub fn force(&self, k: usize, x: &[Vec3], inv_dt2: f32) -> Vec3 {
+    pub fn force(&self, k: usize, inv_dt2: f32) -> Vec3 {
         if !self.active[k] {
             return Vec3::ZERO;
         }
-        let n = (x[self.nodes[k] as usize] - self.substep_targets[k]).normalize_or_zero();
-        n * (self.lambdas[k] * inv_dt2)
+        self.impulses[k] * inv_dt2
     }
+
     /// Largest distance of an active attached node from its target (m).
     #[must_use]
     pub fn max_violation(&self, x: &[Vec3]) -> f32 {

@@ -28,12 +28,14 @@
 //! gave, and balance the loads at equilibrium. An empty `imp` records nothing.
 
 mod attachment;
+mod contact;
 mod plane;
 mod strain_limit;
 mod surface_volume;
 mod tet_volume;
 
 pub use attachment::{AttachmentId, Attachments};
+pub use contact::{Colliders, Contacts, PairKind};
 pub use plane::Planes;
 pub use strain_limit::StrainLimits;
 pub use surface_volume::SurfaceVolumes;

@@ -3,6 +3,7 @@
 //! Meshes here are pure data (positions in metres, `u32` element indices); they know
 //! nothing of masses, springs or constraints. The scene builder turns them into bodies.
 
+pub mod collide;
 mod mesh;
 pub mod procedural;
 

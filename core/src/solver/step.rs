@@ -1,5 +1,9 @@
 //! One frame of the method (docs/model.md, "One step").
 //!
+//! Once per frame, if the scene has colliders: the broad phase (spatial hash over
+//! the primitives' boxes, inflated by how far a node can move in the frame) collects
+//! the candidate contact pairs; their narrow phase runs in every iteration.
+//!
 //! Per substep of length Δt = frame_dt / substeps:
 //! 1. spring forces `f_s` (and Maxwell branches) at the substep's start;
 //! 2. in the [`Dashpot::Implicit`] mode, the spring dashpots `b1` act first on the
@@ -16,9 +20,11 @@
 
 use super::{Dashpot, SolverSettings};
 use crate::constraints::{
-    Attachments, Planes, StrainLimits, SubstepCtx, SurfaceVolumes, TetVolumes,
+    Attachments, Colliders, Contacts, PairKind, Planes, StrainLimits, SubstepCtx, SurfaceVolumes,
+    TetVolumes,
 };
 use crate::data::{Nodes, Springs};
+use crate::geometry::collide::{Aabb, SpatialHash};
 use glam::Vec3;
 
 /// Which stages a system needs; built from what it holds.
@@ -44,6 +50,8 @@ pub struct StepPlan {
     pub attachments: bool,
     /// Plane contacts.
     pub planes: bool,
+    /// Collision between primitives (broad phase, narrow phase, contacts).
+    pub contacts: bool,
 }
 
 /// Everything the solver advances.
@@ -80,6 +88,21 @@ pub struct System {
     pub plan: StepPlan,
     /// Scratch of the implicit dashpot solve.
     pub dashpot: super::dashpot::DashpotScratch,
+    /// Collision primitives.
+    pub colliders: Colliders,
+    /// Contact candidates of the current frame.
+    pub contacts: Contacts,
+    /// Broad phase.
+    pub hash: SpatialHash,
+    /// Boxes of the spheres (broad-phase scratch).
+    pub sphere_boxes: Vec<Aabb>,
+    /// Boxes of the triangles (broad-phase scratch).
+    pub triangle_boxes: Vec<Aabb>,
+    /// Wall-clock seconds spent on collision (broad phase and contact projection) in
+    /// the last frame.
+    pub collision_seconds: f64,
+    /// Position of each node in `kinematic_nodes`, `u32::MAX` for other nodes.
+    pub kinematic_slot: Vec<u32>,
 }
 
 impl System {
@@ -96,7 +119,12 @@ impl System {
             surface_volumes: !self.surface_volumes.is_empty(),
             attachments: self.attachments.active.iter().any(|&a| a),
             planes: !self.planes.is_empty(),
+            contacts: !self.colliders.is_empty(),
         };
+        self.kinematic_slot = vec![u32::MAX; self.nodes.len()];
+        for (k, &i) in self.kinematic_nodes.iter().enumerate() {
+            self.kinematic_slot[i as usize] = k as u32;
+        }
         self.forces.resize(self.nodes.len(), Vec3::ZERO);
         self.predicted.resize(self.nodes.len(), Vec3::ZERO);
         self.impulses.resize(self.nodes.len(), Vec3::ZERO);
@@ -113,6 +141,10 @@ impl System {
             for (k, &i) in self.kinematic_nodes.iter().enumerate() {
                 self.kinematic_start[k] = self.nodes.positions[i as usize];
             }
+        }
+        self.collision_seconds = 0.0;
+        if plan.contacts {
+            self.broad_phase(settings.frame_dt);
         }
         let g = settings.gravity.to_array();
         let explicit = settings.dashpot == Dashpot::Explicit;
@@ -190,6 +222,7 @@ impl System {
                 &mut self.surface_volumes,
                 &mut self.attachments,
                 &mut self.planes,
+                &mut self.contacts,
             );
             let (x, xp, w) = (
                 &mut nodes.positions,
@@ -199,6 +232,7 @@ impl System {
             // The last substep records the constraint impulses for the observables.
             let imp: &mut [Vec3] = if s + 1 == n_sub {
                 self.impulses.fill(Vec3::ZERO);
+                self.attachments.impulses.fill(Vec3::ZERO);
                 &mut self.impulses
             } else {
                 &mut []
@@ -215,6 +249,11 @@ impl System {
                 }
                 if plan.attachments {
                     self.attachments.project(x, xp, w, &ctx, imp);
+                }
+                if plan.contacts {
+                    let t0 = std::time::Instant::now();
+                    self.contacts.project(&self.colliders, x, xp, w, &ctx, imp);
+                    self.collision_seconds += t0.elapsed().as_secs_f64();
                 }
                 if plan.planes {
                     self.planes.project(x, w, &ctx, imp);
@@ -242,6 +281,7 @@ impl System {
         sv: &mut SurfaceVolumes,
         at: &mut Attachments,
         pl: &mut Planes,
+        ct: &mut Contacts,
     ) {
         if p.strain_limits {
             sl.lambdas.fill(0.0);
@@ -258,6 +298,69 @@ impl System {
         if p.planes {
             pl.lambdas.fill(0.0);
         }
+        if p.contacts {
+            ct.lambdas.fill(0.0);
+        }
+    }
+
+    /// Candidate contact pairs for the coming frame: boxes of every primitive,
+    /// inflated by how far its nodes can move in the frame (capped at 5 cm), through
+    /// the spatial hash.
+    fn broad_phase(&mut self, frame_dt: f32) {
+        let start = std::time::Instant::now();
+        let x = &self.nodes.positions;
+        // How far node i may move this frame: its speed times the frame for dynamic
+        // nodes, its step to the target for kinematic ones (plus a small slack); each
+        // box is inflated by its own nodes' reach, so a pair closing in from both
+        // sides is still found.
+        let v = &self.nodes.velocities;
+        let reach = |i: usize| -> f32 {
+            let k = self.kinematic_slot[i];
+            let r = if k != u32::MAX {
+                (self.kinematic_targets[k as usize] - x[i]).length()
+            } else {
+                v[i].length() * frame_dt
+            };
+            r.min(0.05) + 1e-4
+        };
+        let col = &self.colliders;
+        self.sphere_boxes.clear();
+        for (&n, &r) in col.sphere_nodes.iter().zip(&col.sphere_radii) {
+            let p = x[n as usize];
+            let e = glam::Vec3::splat(r + reach(n as usize));
+            self.sphere_boxes.push(Aabb {
+                min: p - e,
+                max: p + e,
+            });
+        }
+        self.triangle_boxes.clear();
+        for (t, &h) in col.triangles.iter().zip(&col.triangle_thickness) {
+            let [a, b, c] = t.map(|k| x[k as usize]);
+            let m = t.iter().map(|&k| reach(k as usize)).fold(0.0, f32::max);
+            let e = glam::Vec3::splat(h + m);
+            self.triangle_boxes.push(Aabb {
+                min: a.min(b).min(c) - e,
+                max: a.max(b).max(c) + e,
+            });
+        }
+        self.contacts.clear();
+        let pairs = self.hash.find_pairs(&self.sphere_boxes, |i, j| {
+            col.spheres_may_touch(i as usize, j as usize)
+        });
+        for &(i, j) in pairs {
+            self.contacts.push(PairKind::SphereSphere, i, j);
+        }
+        if !col.triangles.is_empty() {
+            let pairs =
+                self.hash
+                    .find_pairs_between(&self.sphere_boxes, &self.triangle_boxes, |i, t| {
+                        col.sphere_triangle_may_touch(i as usize, t as usize)
+                    });
+            for &(i, t) in pairs {
+                self.contacts.push(PairKind::SphereTriangle, i, t);
+            }
+        }
+        self.collision_seconds += start.elapsed().as_secs_f64();
     }
 
     /// Internal force on every node (N) at the current state: springs (and Maxwell
