@@ -41,6 +41,12 @@ enum Command {
         /// into a PNG picture.
         #[arg(long, value_name = "FILE")]
         png: Option<std::path::PathBuf>,
+        /// Liver resolution: about this many nodes (100 to 1,000,000).
+        #[arg(long, default_value_t = viscera::scenes::LIVER_NODES)]
+        liver_nodes: usize,
+        /// Gallbladder resolution: about this many nodes (100 to 1,000,000).
+        #[arg(long, default_value_t = viscera::scenes::GALLBLADDER_NODES)]
+        gallbladder_nodes: usize,
     },
     /// Reproduce one of the seed paper's experiments: nonlinearity, creep, relaxation,
     /// beam-volume, gallbladder-volume, recovery (or "all"). Prints the acceptance
@@ -65,7 +71,15 @@ fn main() -> ExitCode {
             frames,
             vtk,
             png,
-        } => run(json, frames, vtk.as_deref(), png.as_deref()),
+            liver_nodes,
+            gallbladder_nodes,
+        } => run(
+            json,
+            frames,
+            vtk.as_deref(),
+            png.as_deref(),
+            (liver_nodes, gallbladder_nodes),
+        ),
         Command::Experiment { name, json, csv } => experiment(&name, json, csv.as_deref()),
     }
 }
@@ -92,8 +106,14 @@ fn median(v: &mut [f64]) -> f64 {
     percentile(v, 0.5)
 }
 
-fn run(json: bool, frames: Option<usize>, vtk: Option<&Path>, png: Option<&Path>) -> ExitCode {
-    let mut scene = DefaultScene::new();
+fn run(
+    json: bool,
+    frames: Option<usize>,
+    vtk: Option<&Path>,
+    png: Option<&Path>,
+    (liver_nodes, gallbladder_nodes): (usize, usize),
+) -> ExitCode {
+    let mut scene = DefaultScene::with_resolution(liver_nodes, gallbladder_nodes);
     let frames = frames.unwrap_or(scene.frames);
     let (w_px, h_px) = (480, 360);
     let camera = render::world_camera(&scene.world, w_px, h_px);
