@@ -135,9 +135,10 @@ fn run(
         ms.push(total);
         let stats = scene.world.contact_stats();
         max_penetration = max_penetration.max(stats.max_penetration);
+        let half = 0.5 * f64::from(scene.world.settings().frame_dt);
         let k = PHASES
             .iter()
-            .position(|p| t <= p.end + 1e-9)
+            .position(|p| t < p.end + half)
             .unwrap_or(PHASES.len() - 1);
         let ph = &mut phases[k];
         let coll = stats.collision_seconds * 1e3;
