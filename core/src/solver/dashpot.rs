@@ -5,7 +5,8 @@
 //!
 //! ```text
 //! (M + D) u = M vⁿ        D u: Σ_springs dt b1 ((u_j − u_i)·n) n  (with signs, see
-//!                          viscera_simd::dashpot_apply)
+//!                          viscera_simd::dashpot_apply; the springs' directions
+//!                          are set up once per solve)
 //! ```
 //!
 //! restricted to the dynamic nodes; pinned and kinematic nodes keep their velocities,
@@ -37,13 +38,15 @@ pub struct DashpotScratch {
     p: Vec<f32>,
     ap: Vec<f32>,
     diag: Vec<f32>,
+    dirs: Vec<f32>,
+    coef: Vec<f32>,
     /// Iterations used by the last solve.
     pub last_iterations: usize,
 }
 
 impl DashpotScratch {
-    /// Size the buffers for `n` nodes.
-    pub fn resize(&mut self, n: usize) {
+    /// Size the buffers for `n` nodes and `springs` springs.
+    pub fn resize(&mut self, n: usize, springs: usize) {
         for v in [
             &mut self.r,
             &mut self.z,
@@ -53,6 +56,8 @@ impl DashpotScratch {
         ] {
             v.resize(3 * n, 0.0);
         }
+        self.dirs.resize(3 * springs, 0.0);
+        self.coef.resize(springs, 0.0);
     }
 }
 
@@ -68,6 +73,9 @@ pub fn solve(
 ) {
     let n = w.len();
     let dynamic = |k: usize| w[k / 3] > 0.0;
+    // The springs' directions and weights, once for the whole solve.
+    viscera_simd::dashpot_setup(x, springs, dt, &mut s.dirs, &mut s.coef);
+    let (sa, sb) = (springs.a, springs.b);
     // Right-hand side: M vⁿ on dynamic rows, minus D applied to the fixed nodes'
     // velocities.
     s.p.fill(0.0);
@@ -77,26 +85,17 @@ pub fn solve(
         }
     }
     s.ap.fill(0.0);
-    viscera_simd::dashpot_apply(x, &s.p, springs, dt, &mut s.ap);
+    viscera_simd::dashpot_apply(sa, sb, &s.dirs, &s.coef, &s.p, &mut s.ap);
     // Jacobi diagonal: m + Σ dt b1 n_c² over the node's springs.
     for k in 0..3 * n {
         s.diag[k] = masses[k / 3];
     }
-    for sp in 0..springs.a.len() {
-        let (i, j) = (springs.a[sp] as usize, springs.b[sp] as usize);
-        let d = [
-            x[3 * j] - x[3 * i],
-            x[3 * j + 1] - x[3 * i + 1],
-            x[3 * j + 2] - x[3 * i + 2],
-        ];
-        let l2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-        if l2 <= f32::MIN_POSITIVE {
-            continue;
-        }
-        let c = dt * springs.b1[sp] / l2;
+    for sp in 0..sa.len() {
+        let (i, j, c) = (sa[sp] as usize, sb[sp] as usize, s.coef[sp]);
         for a in 0..3 {
-            s.diag[3 * i + a] += c * d[a] * d[a];
-            s.diag[3 * j + a] += c * d[a] * d[a];
+            let d = c * s.dirs[3 * sp + a] * s.dirs[3 * sp + a];
+            s.diag[3 * i + a] += d;
+            s.diag[3 * j + a] += d;
         }
     }
     // Initial guess u = vⁿ (dynamic rows); residual r = b − A u.
@@ -114,7 +113,7 @@ pub fn solve(
         }
     }
     s.ap.fill(0.0);
-    viscera_simd::dashpot_apply(x, &s.p, springs, dt, &mut s.ap);
+    viscera_simd::dashpot_apply(sa, sb, &s.dirs, &s.coef, &s.p, &mut s.ap);
     for k in 0..3 * n {
         if dynamic(k) {
             s.r[k] -= masses[k / 3] * s.p[k] + s.ap[k];
@@ -135,7 +134,7 @@ pub fn solve(
             break;
         }
         s.ap.fill(0.0);
-        viscera_simd::dashpot_apply(x, &s.p, springs, dt, &mut s.ap);
+        viscera_simd::dashpot_apply(sa, sb, &s.dirs, &s.coef, &s.p, &mut s.ap);
         let mut pap = 0.0_f64;
         for k in 0..3 * n {
             if dynamic(k) {

@@ -128,7 +128,7 @@ impl System {
         self.forces.resize(self.nodes.len(), Vec3::ZERO);
         self.predicted.resize(self.nodes.len(), Vec3::ZERO);
         self.impulses.resize(self.nodes.len(), Vec3::ZERO);
-        self.dashpot.resize(self.nodes.len());
+        self.dashpot.resize(self.nodes.len(), self.springs.len());
     }
 
     /// Advance one frame. Allocates nothing.
