@@ -178,3 +178,29 @@ fn bodies_pressed_together_do_not_pass_through() {
     );
     assert!(lowest > 0.005, "pressed in, not through: {lowest}");
 }
+
+#[test]
+fn sphere_rests_on_a_plane_at_its_radius() {
+    let r = 0.008_f32;
+    let m = Material {
+        b0: 0.05,
+        strain_limit: None,
+        volume_compliance: None,
+        ..Material::soft_tissue()
+    };
+    let mut scene = SceneBuilder::new();
+    let ball = scene.custom("ball", &[Vec3::new(0.0, 0.0, 0.03)], &[0.01], &[], &m);
+    scene.collide(ball, Collision::spheres(vec![(0, r)]));
+    scene.plane(Vec3::Z, 0.0, 0.0);
+    let (mut world, _) = scene.build().expect("valid");
+    for _ in 0..180 {
+        world.step();
+    }
+    let z = world.positions()[0].z;
+    println!("rest height {z:.6} m for radius {r}");
+    assert!(
+        (z - r).abs() < 0.01 * r,
+        "sphere-plane contact at the radius: {z}"
+    );
+    assert!(world.violations().plane < 0.01 * r);
+}

@@ -122,6 +122,13 @@ pub(super) fn add_colliders(
             }
         }
     }
+    if !sys.planes.is_empty() {
+        sys.planes.radii = vec![0.0; sys.nodes.len()];
+        for (&n, &r) in c.sphere_nodes.iter().zip(&c.sphere_radii) {
+            let slot = &mut sys.planes.radii[n as usize];
+            *slot = slot.max(r);
+        }
+    }
     sys.contacts.compliance = params.compliance;
     sys.contacts.static_friction = params.static_friction;
     sys.contacts.dynamic_friction = params.dynamic_friction;

@@ -1,8 +1,9 @@
 //! Plane contacts: every dynamic node kept on the positive side of a plane.
 //!
-//! For the plane `n · x = d` (unit normal `n`), node `i` has the unilateral constraint
-//! `C = n · x_i − d ≥ 0`, `∇_i C = n`, λ clamped to `λ ≥ 0`, so the plane pushes and
-//! never pulls. One multiplier per (plane, node) pair is kept for the substep.
+//! For the plane `n · x = d` (unit normal `n`), node `i` with radius `r_i` (its largest
+//! collision sphere, 0 for a bare node: vertex–plane and sphere–plane contact in one)
+//! has the unilateral constraint `C = n · x_i − d − r_i ≥ 0`, `∇_i C = n`, λ clamped
+//! to `λ ≥ 0`, so the plane pushes and never pulls. One multiplier per (plane, node) pair is kept for the substep.
 
 use super::{xpbd_delta, SubstepCtx};
 use glam::Vec3;
@@ -20,6 +21,9 @@ pub struct Planes {
     pub lambdas: Vec<f32>,
     /// Number of nodes each plane acts on (all nodes of the world).
     pub node_count: usize,
+    /// Radius of each node against the planes (m): its largest collision sphere, 0
+    /// for a bare node. Empty means every node is bare.
+    pub radii: Vec<f32>,
 }
 
 impl Planes {
@@ -55,7 +59,8 @@ impl Planes {
                 if w[i] <= 0.0 {
                     continue;
                 }
-                let c = n.dot(x[i]) - d;
+                let r = self.radii.get(i).copied().unwrap_or(0.0);
+                let c = n.dot(x[i]) - d - r;
                 let lam = lams[i];
                 if c >= 0.0 && lam == 0.0 {
                     continue;
@@ -75,9 +80,10 @@ impl Planes {
     pub fn max_violation(&self, x: &[Vec3], w: &[f32]) -> f32 {
         let mut worst = 0.0_f32;
         for p in 0..self.normals.len() {
-            for (xi, &wi) in x.iter().zip(w) {
+            for (i, (xi, &wi)) in x.iter().zip(w).enumerate() {
                 if wi > 0.0 {
-                    worst = worst.max(self.offsets[p] - self.normals[p].dot(*xi));
+                    let r = self.radii.get(i).copied().unwrap_or(0.0);
+                    worst = worst.max(self.offsets[p] + r - self.normals[p].dot(*xi));
                 }
             }
         }
