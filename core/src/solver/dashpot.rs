@@ -38,6 +38,8 @@ pub struct DashpotScratch {
     p: Vec<f32>,
     ap: Vec<f32>,
     diag: Vec<f32>,
+    m3: Vec<f32>,
+    mask: Vec<f32>,
     dirs: Vec<f32>,
     coef: Vec<f32>,
     /// Iterations used by the last solve.
@@ -53,6 +55,8 @@ impl DashpotScratch {
             &mut self.p,
             &mut self.ap,
             &mut self.diag,
+            &mut self.m3,
+            &mut self.mask,
         ] {
             v.resize(3 * n, 0.0);
         }
@@ -119,52 +123,52 @@ pub fn solve(
             s.r[k] -= masses[k / 3] * s.p[k] + s.ap[k];
         }
     }
-    // u lives in v (dynamic rows); p is the search direction from here on.
-    let tol2 = f64::from(TOLERANCE) * f64::from(TOLERANCE) * bnorm2.max(f64::MIN_POSITIVE);
-    let mut rz = 0.0_f64;
+    // From here on the loops are branch-free: `m3` is the mass per component and
+    // `diag` holds the inverse Jacobi diagonal, both 0 on fixed rows, where r, z and p
+    // stay 0 too. u lives in v (dynamic rows); p is the search direction.
     for k in 0..3 * n {
-        s.z[k] = if dynamic(k) { s.r[k] / s.diag[k] } else { 0.0 };
+        let dynamic = dynamic(k);
+        s.m3[k] = if dynamic { masses[k / 3] } else { 0.0 };
+        s.mask[k] = if dynamic { 1.0 } else { 0.0 };
+        s.diag[k] = if dynamic { 1.0 / s.diag[k] } else { 0.0 };
+    }
+    let tol2 = f64::from(TOLERANCE) * f64::from(TOLERANCE) * bnorm2.max(f64::MIN_POSITIVE);
+    let (mut rz, mut rr) = (0.0_f64, 0.0_f64);
+    for k in 0..3 * n {
+        s.z[k] = s.r[k] * s.diag[k];
         s.p[k] = s.z[k];
         rz += f64::from(s.r[k]) * f64::from(s.z[k]);
+        rr += f64::from(s.r[k]) * f64::from(s.r[k]);
     }
     let mut it = 0;
-    while it < MAX_ITERATIONS {
-        let rr: f64 = s.r.iter().map(|&r| f64::from(r) * f64::from(r)).sum();
-        if rr <= tol2 {
-            break;
-        }
+    while it < MAX_ITERATIONS && rr > tol2 {
         s.ap.fill(0.0);
         viscera_simd::dashpot_apply(sa, sb, &s.dirs, &s.coef, &s.p, &mut s.ap);
         let mut pap = 0.0_f64;
         for k in 0..3 * n {
-            if dynamic(k) {
-                s.ap[k] += masses[k / 3] * s.p[k];
-            } else {
-                s.ap[k] = 0.0;
-            }
-            pap += f64::from(s.p[k]) * f64::from(s.ap[k]);
+            let ap = (s.ap[k] + s.m3[k] * s.p[k]) * s.mask[k];
+            s.ap[k] = ap;
+            pap += f64::from(s.p[k]) * f64::from(ap);
         }
         if pap <= 0.0 {
             break;
         }
         let alpha = (rz / pap) as f32;
-        let mut rz_new = 0.0_f64;
+        let (mut rz_new, mut rr_new) = (0.0_f64, 0.0_f64);
         for k in 0..3 * n {
-            if dynamic(k) {
-                v[k] += alpha * s.p[k];
-                s.r[k] -= alpha * s.ap[k];
-                s.z[k] = s.r[k] / s.diag[k];
-                rz_new += f64::from(s.r[k]) * f64::from(s.z[k]);
-            }
+            v[k] += alpha * s.p[k];
+            let r = s.r[k] - alpha * s.ap[k];
+            s.r[k] = r;
+            let z = r * s.diag[k];
+            s.z[k] = z;
+            rz_new += f64::from(r) * f64::from(z);
+            rr_new += f64::from(r) * f64::from(r);
         }
         let beta = (rz_new / rz.max(f64::MIN_POSITIVE)) as f32;
         rz = rz_new;
+        rr = rr_new;
         for k in 0..3 * n {
-            s.p[k] = if dynamic(k) {
-                s.z[k] + beta * s.p[k]
-            } else {
-                0.0
-            };
+            s.p[k] = s.z[k] + beta * s.p[k];
         }
         it += 1;
     }
