@@ -178,8 +178,9 @@ pub struct Stability {
     /// The same with every spring at the largest slope of its law (`k2 + k_m`): where
     /// the scene stands once its springs reach their linear range.
     pub elastic_worst: f32,
-    /// `Δt λ / 2` with `λ = max_i Σ_{springs at i} b1 (w_i + √(w_i w_j))` (explicit
-    /// dashpot mode only; the implicit mode has no such bound and reports 0).
+    /// `Δt λ / 2` with `λ = max_i Σ_{springs at i} b1 (w_i + √(w_i w_j))` over the
+    /// dashpots that stay explicit in the current mode (all in `Explicit`, none in
+    /// `Implicit`, those at nodes inside the bound in `Auto`).
     pub dashpot: f32,
 }
 
@@ -638,7 +639,9 @@ impl World {
     pub fn stability(&self) -> Stability {
         let dt = self.settings.substep_dt();
         let (sp, w) = (&self.sys.springs, &self.sys.nodes.inv_masses);
-        let explicit = self.settings.dashpot == crate::solver::Dashpot::Explicit;
+        // Only the dashpots that stay explicit count for the dashpot bound.
+        let mut split = crate::solver::dashpot::DashpotSplit::default();
+        split.make(&sp.params(), w, dt, self.settings.dashpot);
         // Gershgorin bound of the mass-weighted stiffness (and dashpot) matrix: a
         // node's springs add up, so the bound is taken per node over all its springs.
         let n = self.sys.nodes.len();
@@ -656,17 +659,15 @@ impl World {
             k_row[j] += oj * k_now;
             k_worst[i] += oi * k;
             k_worst[j] += oj * k;
-            b_row[i] += oi * sp.b1[s];
-            b_row[j] += oj * sp.b1[s];
+            b_row[i] += oi * split.b1_explicit[s];
+            b_row[j] += oj * split.b1_explicit[s];
         }
         let mut s = Stability::default();
         for i in 0..n {
             if w[i] > 0.0 {
                 s.elastic = s.elastic.max(dt * dt * k_row[i] / 4.0);
                 s.elastic_worst = s.elastic_worst.max(dt * dt * k_worst[i] / 4.0);
-                if explicit {
-                    s.dashpot = s.dashpot.max(dt * b_row[i] / 2.0);
-                }
+                s.dashpot = s.dashpot.max(dt * b_row[i] / 2.0);
             }
         }
         s

@@ -25,6 +25,82 @@
 
 use viscera_simd::SpringParams;
 
+/// In the [`Dashpot::Auto`](super::Dashpot) mode, a node whose explicit dashpot
+/// ratio `Δt Σ b1 (w_i + √(w_i w_j)) / 2` exceeds this has its springs' dashpots
+/// solved implicitly; the others stay explicit, well inside their stability bound.
+pub const AUTO_LIMIT: f32 = 0.5;
+
+/// Which springs' dashpots are explicit and which go to the implicit solve.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct DashpotSplit {
+    /// The mode and substep length it was made for.
+    pub made_for: Option<(super::Dashpot, f32)>,
+    /// `b1` of each spring for the explicit force (0 where the dashpot is implicit).
+    pub b1_explicit: Vec<f32>,
+    /// First node of each implicit dashpot.
+    pub a: Vec<u32>,
+    /// Second node of each implicit dashpot.
+    pub b: Vec<u32>,
+    /// `b1` of each implicit dashpot (N·s/m).
+    pub b1: Vec<f32>,
+}
+
+impl DashpotSplit {
+    /// Split the springs' dashpots for `mode` at substep length `dt`.
+    pub fn make(&mut self, springs: &SpringParams<'_>, w: &[f32], dt: f32, mode: super::Dashpot) {
+        use super::Dashpot;
+        let n = springs.a.len();
+        self.made_for = Some((mode, dt));
+        self.b1_explicit.clear();
+        self.a.clear();
+        self.b.clear();
+        self.b1.clear();
+        let mut stiff = vec![false; w.len()];
+        if mode == Dashpot::Auto {
+            let mut row = vec![0.0_f32; w.len()];
+            for s in 0..n {
+                let (i, j) = (springs.a[s] as usize, springs.b[s] as usize);
+                let off = (w[i] * w[j]).sqrt();
+                row[i] += (w[i] + off) * springs.b1[s];
+                row[j] += (w[j] + off) * springs.b1[s];
+            }
+            for (st, r) in stiff.iter_mut().zip(&row) {
+                *st = dt * r / 2.0 > AUTO_LIMIT;
+            }
+        }
+        for s in 0..n {
+            let (i, j, b1) = (springs.a[s], springs.b[s], springs.b1[s]);
+            let implicit = b1 > 0.0
+                && match mode {
+                    Dashpot::Explicit => false,
+                    Dashpot::Implicit => true,
+                    Dashpot::Auto => stiff[i as usize] || stiff[j as usize],
+                };
+            if implicit {
+                self.b1_explicit.push(0.0);
+                self.a.push(i);
+                self.b.push(j);
+                self.b1.push(b1);
+            } else {
+                self.b1_explicit.push(b1);
+            }
+        }
+    }
+
+    /// The implicit dashpots as kernel parameters (only `a`, `b` and `b1` are set).
+    #[must_use]
+    pub fn implicit_params(&self) -> SpringParams<'_> {
+        SpringParams {
+            a: &self.a,
+            b: &self.b,
+            rest: &[],
+            k1: &[],
+            k2: &[],
+            b1: &self.b1,
+        }
+    }
+}
+
 /// Relative residual at which the solve stops.
 pub const TOLERANCE: f32 = 1e-5;
 /// Most conjugate-gradient iterations per substep.

@@ -5,9 +5,15 @@ use glam::Vec3;
 /// How the spring dashpots `b1` are integrated.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Dashpot {
-    /// Backward Euler on the dashpots over each substep, solved by conjugate gradients
-    /// (see [`crate::solver::dashpot`]): stable for any `b1` and Δt.
+    /// Explicit where that is well inside its stability bound, implicit elsewhere: the
+    /// springs at nodes whose explicit dashpot ratio exceeds
+    /// [`AUTO_LIMIT`](crate::solver::dashpot::AUTO_LIMIT) go to the implicit solve, the
+    /// rest stay in the explicit force. Stable for any `b1` and Δt, and the solve only
+    /// costs where it is needed.
     #[default]
+    Auto,
+    /// Backward Euler on every dashpot over each substep, solved by conjugate gradients
+    /// (see [`crate::solver::dashpot`]): stable for any `b1` and Δt.
     Implicit,
     /// The dashpot force `b1 ė` inside the explicit spring force, as in the seed. Only
     /// stable while `Δt b1 (w_i + w_j) < 2`.
@@ -37,7 +43,7 @@ impl Default for SolverSettings {
             substeps: 8,
             iterations: 4,
             gravity: Vec3::new(0.0, 0.0, -9.81),
-            dashpot: Dashpot::Implicit,
+            dashpot: Dashpot::Auto,
         }
     }
 }

@@ -6,9 +6,10 @@
 //!
 //! Per substep of length Δt = frame_dt / substeps:
 //! 1. spring forces `f_s` (and Maxwell branches) at the substep's start;
-//! 2. in the [`Dashpot::Implicit`] mode, the spring dashpots `b1` act first on the
-//!    substep's starting velocities by backward Euler (a conjugate-gradient solve, see
-//!    [`super::dashpot`]) instead of inside `f_s`; then the prediction with
+//! 2. the dashpots the [`super::Dashpot`] mode makes implicit (all of them in `Implicit`,
+//!    those at nodes past the explicit bound in `Auto`, none in `Explicit`) act first
+//!    on the substep's starting velocities by backward Euler (a conjugate-gradient
+//!    solve, see [`super::dashpot`]) instead of inside `f_s`; then the prediction with
 //!    implicit node damping `v ← v / (1 + Δt w b0) + Δt (g + w (f_s + f_ext))` and
 //!    `x ← x + Δt v`;
 //!    kinematic nodes and attachment targets move to their substep positions;
@@ -18,7 +19,7 @@
 //! 4. `v ← (x − x_prev) / Δt`, computed as `v_pred + (x − x̃) / Δt` for dynamic nodes
 //!    (the same in exact arithmetic, without the `f32` cancellation at small Δt).
 
-use super::{Dashpot, SolverSettings};
+use super::SolverSettings;
 use crate::constraints::{
     Attachments, Colliders, Contacts, PairKind, Planes, StrainLimits, SubstepCtx, SurfaceVolumes,
     TetVolumes,
@@ -88,6 +89,9 @@ pub struct System {
     pub plan: StepPlan,
     /// Scratch of the implicit dashpot solve.
     pub dashpot: super::dashpot::DashpotScratch,
+    /// Which dashpots are explicit and which implicit (made on the first frame and
+    /// again when the mode or the substep length changes).
+    pub dashpot_split: super::dashpot::DashpotSplit,
     /// Collision primitives.
     pub colliders: Colliders,
     /// Contact candidates of the current frame.
@@ -147,7 +151,12 @@ impl System {
             self.broad_phase(settings.frame_dt);
         }
         let g = settings.gravity.to_array();
-        let explicit = settings.dashpot == Dashpot::Explicit;
+        if plan.dashpots && self.dashpot_split.made_for != Some((settings.dashpot, dt)) {
+            let w = &self.nodes.inv_masses;
+            self.dashpot_split
+                .make(&self.springs.params(), w, dt, settings.dashpot);
+        }
+        let implicit = plan.dashpots && !self.dashpot_split.a.is_empty();
         for s in 0..n_sub {
             self.forces.fill(Vec3::ZERO);
             {
@@ -155,7 +164,11 @@ impl System {
                 let f = bytemuck::cast_slice_mut::<Vec3, f32>(&mut self.forces);
                 if plan.springs {
                     let v = bytemuck::cast_slice::<Vec3, f32>(&self.nodes.velocities);
-                    viscera_simd::spring_forces(x, v, &self.springs.params(), explicit, f);
+                    let mut p = self.springs.params();
+                    if plan.dashpots {
+                        p.b1 = &self.dashpot_split.b1_explicit;
+                    }
+                    viscera_simd::spring_forces(x, v, &p, plan.dashpots, f);
                 }
                 if plan.maxwell {
                     let sp = &mut self.springs;
@@ -178,13 +191,13 @@ impl System {
                 }
             }
             let nodes = &mut self.nodes;
-            if plan.dashpots && !explicit {
+            if implicit {
                 super::dashpot::solve(
                     bytemuck::cast_slice(&nodes.positions),
                     bytemuck::cast_slice_mut(&mut nodes.velocities),
                     &nodes.masses,
                     &nodes.inv_masses,
-                    &self.springs.params(),
+                    &self.dashpot_split.implicit_params(),
                     dt,
                     &mut self.dashpot,
                 );
