@@ -158,42 +158,30 @@ impl Default for ToolPose {
 }
 
 impl ToolPose {
+    /// The rotation of `part` about the hinge at this pose's opening (identity for the
+    /// shaft).
+    fn jaw_rotation(&self, desc: &ToolDesc, part: ToolPart) -> Quat {
+        let sign = match part {
+            ToolPart::Shaft => return Quat::IDENTITY,
+            ToolPart::UpperJaw => 1.0,
+            ToolPart::LowerJaw => -1.0,
+        };
+        Quat::from_axis_angle(desc.hinge_axis.normalize(), sign * 0.5 * self.opening)
+    }
+
     /// World position of a point given in `part`'s frame.
     #[must_use]
     pub fn transform(&self, desc: &ToolDesc, part: ToolPart, local: Vec3) -> Vec3 {
-        let jaw = match part {
-            ToolPart::Shaft => local,
-            ToolPart::UpperJaw | ToolPart::LowerJaw => {
-                let sign = if part == ToolPart::UpperJaw {
-                    1.0
-                } else {
-                    -1.0
-                };
-                let r =
-                    Quat::from_axis_angle(desc.hinge_axis.normalize(), sign * 0.5 * self.opening);
-                desc.hinge + r * (local - desc.hinge)
-            }
-        };
-        self.position + self.rotation * jaw
+        let r = self.jaw_rotation(desc, part);
+        self.position + self.rotation * (desc.hinge + r * (local - desc.hinge))
     }
 
     /// The point in `part`'s frame that sits at world position `world`.
     #[must_use]
     pub fn inverse_transform(&self, desc: &ToolDesc, part: ToolPart, world: Vec3) -> Vec3 {
         let in_tool = self.rotation.inverse() * (world - self.position);
-        match part {
-            ToolPart::Shaft => in_tool,
-            ToolPart::UpperJaw | ToolPart::LowerJaw => {
-                let sign = if part == ToolPart::UpperJaw {
-                    1.0
-                } else {
-                    -1.0
-                };
-                let r =
-                    Quat::from_axis_angle(desc.hinge_axis.normalize(), sign * 0.5 * self.opening);
-                desc.hinge + r.inverse() * (in_tool - desc.hinge)
-            }
-        }
+        let r = self.jaw_rotation(desc, part);
+        desc.hinge + r.inverse() * (in_tool - desc.hinge)
     }
 
     /// Whether every field is finite.
