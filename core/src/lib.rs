@@ -8,12 +8,15 @@
 //! module docs:
 //!
 //! - the spring law: [`viscera_simd`] (crate docs) and [`data`];
-//! - the XPBD update and each constraint: [`constraints`];
+//! - the XPBD update and each constraint, contacts included: [`constraints`];
+//! - collision geometry (spatial hash, closest points): [`geometry::collide`];
 //! - the step: [`solver`];
-//! - observables: [`world`].
+//! - tools, grasping and force feedback: [`tool`] and [`world`];
+//! - observables: [`world`]; files and pictures: [`output`].
 //!
 //! Layers, each using only those below it: [`data`] and [`geometry`] →
-//! [`constraints`] → [`solver`] → [`builder`] and [`world`].
+//! [`constraints`] → [`solver`] → [`tool`], [`builder`] and [`world`] →
+//! [`output`], [`experiments`] and [`scenes`].
 //!
 //! Units are SI throughout (m, kg, s, N).
 //!
