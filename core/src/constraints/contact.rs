@@ -20,10 +20,12 @@
 //! sphere sliding across a surface switches triangles within a substep. `λ ≥ 0`: a
 //! contact pushes and never pulls.
 //!
-//! **Friction** (optional, Coulomb): after the normal correction, the relative
-//! tangential motion of the contact over the substep, `δ_t`, is undone when
+//! **Friction** (optional, Coulomb), once per substep in its last iteration: the
+//! relative tangential motion of the contact over the substep, `δ_t`, is undone when
 //! `|δ_t| / Σw|∇|² < μ_s λ_n` (static), otherwise reduced by `μ_k λ_n Σw|∇|²`
-//! (dynamic), the positional form of Coulomb's law in XPBD.
+//! (dynamic), the positional form of Coulomb's law in XPBD. (Applied in every
+//! iteration instead, the static test would see only what the previous iteration
+//! left of `δ_t` and hold what should slide.)
 //!
 //! The candidate pairs come from the broad phase (a spatial hash, see
 //! [`crate::geometry::collide`]) once per frame, with boxes inflated by how far a
@@ -187,7 +189,10 @@ impl Contacts {
         self.lambdas.push(0.0);
     }
 
-    /// One Gauss–Seidel sweep over the candidates.
+    /// One Gauss–Seidel sweep over the candidates; with `last` (the substep's last
+    /// iteration) friction is applied too, once per substep, against the substep's
+    /// whole tangential motion and the contact's whole normal multiplier.
+    #[allow(clippy::too_many_arguments)]
     pub fn project(
         &mut self,
         col: &Colliders,
@@ -196,9 +201,10 @@ impl Contacts {
         w: &[f32],
         ctx: &SubstepCtx,
         imp: &mut [Vec3],
+        last: bool,
     ) {
         let (at, _) = ctx.alpha_gamma(self.compliance, 0.0);
-        let friction = self.static_friction > 0.0;
+        let friction = last && self.static_friction > 0.0;
         for k in 0..self.kinds.len() {
             let (a, b) = (self.a[k] as usize, self.b[k] as usize);
             let kind = self.kinds[k];

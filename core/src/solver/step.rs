@@ -250,7 +250,8 @@ impl System {
             } else {
                 &mut []
             };
-            for _ in 0..settings.iterations {
+            let last_it = settings.iterations.saturating_sub(1);
+            for it in 0..settings.iterations {
                 if plan.strain_limits {
                     self.strain_limits.project(x, xp, w, &ctx, imp);
                 }
@@ -265,7 +266,8 @@ impl System {
                 }
                 if plan.contacts {
                     let t0 = std::time::Instant::now();
-                    self.contacts.project(&self.colliders, x, xp, w, &ctx, imp);
+                    self.contacts
+                        .project(&self.colliders, x, xp, w, &ctx, imp, it == last_it);
                     self.collision_seconds += t0.elapsed().as_secs_f64();
                 }
                 if plan.planes {
