@@ -98,9 +98,9 @@ pub struct SpringParams<'a> {
     pub b1: &'a [f32],
 }
 
-/// Spring force on the spring's first node (N) and the spring's extension (m), from
-/// packed positions `x` and velocities `v`; the dashpot term is included when
-/// `dashpot` is true. A zero-length spring gives zero force.
+/// Spring force on the spring's first node (N), from packed positions `x` and
+/// velocities `v`; the dashpot term is included when `dashpot` is true. A zero-length
+/// spring gives zero force.
 #[inline]
 #[must_use]
 pub fn spring_force(
@@ -109,13 +109,13 @@ pub fn spring_force(
     p: &SpringParams<'_>,
     s: usize,
     dashpot: bool,
-) -> ([f32; 3], f32) {
+) -> [f32; 3] {
     let (i, j) = (p.a[s] as usize, p.b[s] as usize);
     let (xi, xj) = (load3(x, i), load3(x, j));
     let d = [xj[0] - xi[0], xj[1] - xi[1], xj[2] - xi[2]];
     let l = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
     if l <= f32::MIN_POSITIVE {
-        return ([0.0; 3], -p.rest[s]);
+        return [0.0; 3];
     }
     let n = [d[0] / l, d[1] / l, d[2] / l];
     let e = l - p.rest[s];
@@ -125,7 +125,7 @@ pub fn spring_force(
         let rate = (vj[0] - vi[0]) * n[0] + (vj[1] - vi[1]) * n[1] + (vj[2] - vi[2]) * n[2];
         f += p.b1[s] * rate;
     }
-    ([f * n[0], f * n[1], f * n[2]], e)
+    [f * n[0], f * n[1], f * n[2]]
 }
 
 /// Accumulate every spring's force into `f` (packed per node, N): node `a` gets `+F`,
@@ -133,7 +133,7 @@ pub fn spring_force(
 /// dashpot mode). Serial scatter in spring order, hence deterministic.
 pub fn spring_forces(x: &[f32], v: &[f32], p: &SpringParams<'_>, dashpot: bool, f: &mut [f32]) {
     for s in 0..p.a.len() {
-        let (fs, _) = spring_force(x, v, p, s, dashpot);
+        let fs = spring_force(x, v, p, s, dashpot);
         add3(f, p.a[s] as usize, fs);
         add3(f, p.b[s] as usize, [-fs[0], -fs[1], -fs[2]]);
     }

@@ -123,7 +123,6 @@ pub(super) fn add_colliders(
         }
     }
     if !sys.planes.is_empty() {
-        sys.planes.radii = vec![0.0; sys.nodes.len()];
         for (&n, &r) in c.sphere_nodes.iter().zip(&c.sphere_radii) {
             let slot = &mut sys.planes.radii[n as usize];
             *slot = slot.max(r);

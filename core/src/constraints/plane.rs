@@ -22,7 +22,7 @@ pub struct Planes {
     /// Number of nodes each plane acts on (all nodes of the world).
     pub node_count: usize,
     /// Radius of each node against the planes (m): its largest collision sphere, 0
-    /// for a bare node. Empty means every node is bare.
+    /// for a bare node; `node_count` entries.
     pub radii: Vec<f32>,
 }
 
@@ -46,6 +46,7 @@ impl Planes {
         self.offsets.push(offset);
         self.compliances.push(alpha);
         self.lambdas.resize(self.lambdas.len() + node_count, 0.0);
+        self.radii.resize(node_count, 0.0);
     }
 
     /// One sweep over every (plane, dynamic node) pair.
@@ -59,8 +60,7 @@ impl Planes {
                 if w[i] <= 0.0 {
                     continue;
                 }
-                let r = self.radii.get(i).copied().unwrap_or(0.0);
-                let c = n.dot(x[i]) - d - r;
+                let c = n.dot(x[i]) - d - self.radii[i];
                 let lam = lams[i];
                 if c >= 0.0 && lam == 0.0 {
                     continue;
@@ -82,8 +82,7 @@ impl Planes {
         for p in 0..self.normals.len() {
             for (i, (xi, &wi)) in x.iter().zip(w).enumerate() {
                 if wi > 0.0 {
-                    let r = self.radii.get(i).copied().unwrap_or(0.0);
-                    worst = worst.max(self.offsets[p] + r - self.normals[p].dot(*xi));
+                    worst = worst.max(self.offsets[p] + self.radii[i] - self.normals[p].dot(*xi));
                 }
             }
         }

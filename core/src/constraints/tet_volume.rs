@@ -108,12 +108,4 @@ impl TetVolumes {
         }
         worst
     }
-
-    /// Sum of `6V` over tets `range` (m³).
-    #[must_use]
-    pub fn sum_6v(&self, x: &[Vec3], range: std::ops::Range<usize>) -> f64 {
-        range
-            .map(|t| f64::from(six_volume_and_gradients(self.tets[t].map(|i| x[i as usize])).0))
-            .sum()
-    }
 }
