@@ -51,6 +51,6 @@ pub use builder::{BodyId, BuildError, BuildReport, Collision, ContactParams, Sce
 pub use data::{NodeId, NodeKind};
 pub use glam;
 pub use material::{Material, StrainLimit};
-pub use solver::{Dashpot, SolverSettings};
+pub use solver::{Dashpot, Kernels, SolverSettings};
 pub use tool::{ToolDesc, ToolId, ToolPart, ToolPose};
 pub use world::{ContactStats, World, WorldError};

@@ -333,6 +333,7 @@ fn settings(p: f64) -> impl Strategy<Value = SolverSettings> {
                 } else {
                     Dashpot::Implicit
                 },
+                ..SolverSettings::default()
             },
         )
 }

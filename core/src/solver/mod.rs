@@ -8,5 +8,5 @@ pub mod dashpot;
 mod settings;
 mod step;
 
-pub use settings::{Dashpot, SettingsError, SolverSettings};
+pub use settings::{Dashpot, Kernels, SettingsError, SolverSettings};
 pub use step::{StepPlan, System};

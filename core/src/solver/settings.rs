@@ -20,6 +20,20 @@ pub enum Dashpot {
     Explicit,
 }
 
+/// Which implementation of the hot kernels the step uses.
+///
+/// Both walk the constraints in the same (coloured) order with the same arithmetic,
+/// so they give bit-identical results; the scalar path is the reference the SIMD
+/// path is tested against.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Kernels {
+    /// One element at a time.
+    Scalar,
+    /// Eight elements per instruction (`wide::f32x8`).
+    #[default]
+    Simd,
+}
+
 /// How a frame is advanced.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SolverSettings {
@@ -34,6 +48,8 @@ pub struct SolverSettings {
     pub gravity: Vec3,
     /// How spring dashpots are integrated.
     pub dashpot: Dashpot,
+    /// Scalar or SIMD kernels.
+    pub kernels: Kernels,
 }
 
 impl Default for SolverSettings {
@@ -44,6 +60,7 @@ impl Default for SolverSettings {
             iterations: 4,
             gravity: Vec3::new(0.0, 0.0, -9.81),
             dashpot: Dashpot::Auto,
+            kernels: Kernels::Simd,
         }
     }
 }
