@@ -66,6 +66,7 @@ fn engine(dashpot: Dashpot, frames: usize) -> (Vec<f64>, Vec<f64>) {
         iterations: 1,
         gravity: Vec3::ZERO,
         dashpot,
+        ..SolverSettings::default()
     });
     let (mut world, _) = scene.build().expect("valid");
     world
