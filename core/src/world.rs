@@ -49,8 +49,6 @@ pub struct Body {
     pub springs: Range<u32>,
     /// Its tets in world node ids (solids), positively oriented.
     pub tets: Vec<[u32; 4]>,
-    /// Its tet-volume constraints (indices into the tet-volume arena).
-    pub tet_constraints: Range<usize>,
     /// Its outer surface in world node ids (boundary of the tets, or the given surface).
     pub surface: Vec<[u32; 3]>,
     /// Its global surface-volume constraint, if any.

@@ -26,6 +26,26 @@
 #![forbid(missing_docs)]
 #![forbid(unsafe_code)]
 
+pub mod kernels;
+pub mod lanes;
+
+pub use kernels::{
+    dashpot_per_spring, dashpot_per_spring_x8, dashpot_setup_lanes, dashpot_setup_x8,
+    gather_per_node, project_strain_limits, project_strain_limits_x8, project_tets,
+    project_tets_x8, spring_forces_per_spring, spring_forces_per_spring_x8, Colouring,
+    NodeAdjacency, ProjectState, StrainSet, TetSet,
+};
+pub use lanes::Lanes;
+
+/// Per-substep constants of the projections.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SubstepConstants {
+    /// Substep length Δt (s).
+    pub dt: f32,
+    /// `1 / Δt²` (1/s²).
+    pub inv_dt2: f32,
+}
+
 /// Elastic force magnitude of the cubic-then-linear law (N) at extension `e` (m).
 ///
 /// `k1` ≥ 0 (N/m³), `k2` ≥ 0 (N/m). Odd in `e`; `k1 = 0` gives `k2 e`; `k2 = 0` with

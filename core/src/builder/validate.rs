@@ -442,7 +442,6 @@ pub(super) fn add_body(
         }
     }
     let global_tets: Vec<[u32; 4]> = tets.iter().map(|t| t.map(|i| i + off)).collect();
-    let t0 = sys.tet_volumes.len();
     if let Some(c) = m.volume_compliance {
         if kind == BodyKind::Solid {
             for (t, tet) in tets.iter().enumerate() {
@@ -508,7 +507,6 @@ pub(super) fn add_body(
         nodes: off..off + n as u32,
         springs: s0..sys.springs.len() as u32,
         tets: global_tets,
-        tet_constraints: t0..sys.tet_volumes.len(),
         surface,
         surface_constraint,
         rest_volume,

@@ -26,6 +26,15 @@
 //! adds `∇_k C Δλ` — with the gradient it actually used — to `imp[k]`, so the
 //! reaction forces the observables report are exactly the pushes the constraints
 //! gave, and balance the loads at equilibrium. An empty `imp` records nothing.
+//!
+//! # Colours
+//! Tet volumes and strain limits are the bulk of the constraints. At build time they
+//! are greedily coloured (no two constraints of a colour share a node; see
+//! [`viscera_simd::Colouring`]) and stored sorted by colour, and a sweep projects them
+//! colour by colour, eight at a time in SIMD lanes ([`crate::Kernels::Simd`]) or one
+//! at a time ([`crate::Kernels::Scalar`]) — Gauss–Seidel in colour order, the same
+//! numbers either way. Constraints beyond the 64th colour go to an overflow colour
+//! projected one at a time.
 
 mod attachment;
 mod contact;
@@ -80,6 +89,15 @@ impl SubstepCtx {
         Self {
             dt,
             inv_dt2: 1.0 / (dt * dt),
+        }
+    }
+
+    /// The same constants in the form the kernels take.
+    #[must_use]
+    pub fn constants(&self) -> viscera_simd::SubstepConstants {
+        viscera_simd::SubstepConstants {
+            dt: self.dt,
+            inv_dt2: self.inv_dt2,
         }
     }
 

@@ -12,7 +12,7 @@
 //! The multiplier is clamped to its sign each iteration, so a limit that was pushed
 //! earlier in the substep can let go again when the edge relaxes.
 
-use super::{xpbd_delta, SubstepCtx};
+use super::SubstepCtx;
 use glam::Vec3;
 
 /// Structure-of-arrays strain-limit storage.
@@ -34,6 +34,10 @@ pub struct StrainLimits {
     pub dampings: Vec<f32>,
     /// Multiplier λ of the current substep (N·s²).
     pub lambdas: Vec<f32>,
+    /// Colour ranges once coloured (empty before).
+    pub colours: Vec<u32>,
+    /// First colour whose limits may share nodes (projected one at a time).
+    pub serial_from: usize,
 }
 
 impl StrainLimits {
@@ -69,26 +73,44 @@ impl StrainLimits {
         self.compliances.push(alpha);
         self.dampings.push(beta);
         self.lambdas.push(0.0);
+        self.colours.clear();
     }
 
-    /// The bound the edge is checked against and whether it is the upper one, or `None`
-    /// when the edge is inside its band and carries no multiplier.
-    #[inline]
-    fn bound(&self, s: usize, l: f32) -> Option<(f32, bool)> {
-        let l0 = self.rest_lengths[s];
-        let hi = (1.0 + self.max_stretch[s]) * l0;
-        let lo = (1.0 - self.max_compression[s]) * l0;
-        let lam = self.lambdas[s];
-        if l > hi || lam < 0.0 {
-            Some((hi, true))
-        } else if l < lo || lam > 0.0 {
-            Some((lo, false))
-        } else {
-            None
+    /// Sort the limits by colour (see the module docs of [`crate::constraints`]);
+    /// `n` is the number of nodes. Idempotent for an already coloured set.
+    pub fn colour(&mut self, n: usize) {
+        if self.colours.last().map(|&c| c as usize) == Some(self.len()) {
+            return;
         }
+        let pairs: Vec<[u32; 2]> = self.a.iter().zip(&self.b).map(|(&a, &b)| [a, b]).collect();
+        let c = viscera_simd::Colouring::greedy(
+            n,
+            self.len(),
+            |e| &pairs[e][..],
+            super::tet_volume::MAX_COLOURS,
+        );
+        let permf = |v: &[f32]| c.order.iter().map(|&k| v[k as usize]).collect::<Vec<_>>();
+        let permu = |v: &[u32]| c.order.iter().map(|&k| v[k as usize]).collect::<Vec<_>>();
+        self.a = permu(&self.a);
+        self.b = permu(&self.b);
+        self.rest_lengths = permf(&self.rest_lengths);
+        self.max_stretch = permf(&self.max_stretch);
+        self.max_compression = permf(&self.max_compression);
+        self.compliances = permf(&self.compliances);
+        self.dampings = permf(&self.dampings);
+        self.lambdas = permf(&self.lambdas);
+        self.colours = c.colours;
+        self.serial_from = c.serial_from;
     }
 
-    /// One Gauss–Seidel sweep over all limits.
+    /// Number of colours (after [`Self::colour`]).
+    #[must_use]
+    pub fn colour_count(&self) -> usize {
+        self.colours.len().saturating_sub(1)
+    }
+
+    /// One Gauss–Seidel sweep over all limits, colour by colour (an uncoloured set is
+    /// swept one limit at a time in storage order).
     pub fn project(
         &mut self,
         x: &mut [Vec3],
@@ -96,42 +118,38 @@ impl StrainLimits {
         w: &[f32],
         ctx: &SubstepCtx,
         imp: &mut [Vec3],
+        kernels: crate::Kernels,
     ) {
-        for s in 0..self.a.len() {
-            let (i, j) = (self.a[s] as usize, self.b[s] as usize);
-            let d = x[j] - x[i];
-            let l = d.length();
-            if l <= f32::MIN_POSITIVE {
-                continue;
+        let whole = [0, self.len() as u32];
+        let coloured = self.colours.last().map(|&c| c as usize) == Some(self.len());
+        let set = viscera_simd::StrainSet {
+            a: &self.a,
+            b: &self.b,
+            rest: &self.rest_lengths,
+            max_stretch: &self.max_stretch,
+            max_compression: &self.max_compression,
+            alpha: &self.compliances,
+            beta: &self.dampings,
+            colours: if coloured { &self.colours } else { &whole },
+            serial_from: if coloured { self.serial_from } else { 0 },
+        };
+        let mut st = viscera_simd::ProjectState {
+            x: bytemuck::cast_slice_mut(x),
+            x_prev: bytemuck::cast_slice(x_prev),
+            w,
+            imp: bytemuck::cast_slice_mut(imp),
+        };
+        let k = ctx.constants();
+        match kernels {
+            crate::Kernels::Scalar => {
+                viscera_simd::project_strain_limits(&mut st, &set, &mut self.lambdas, &k);
             }
-            let Some((bound, upper)) = self.bound(s, l) else {
-                continue;
-            };
-            let n = d / l;
-            let (wi, wj) = (w[i], w[j]);
-            let (at, gamma) = ctx.alpha_gamma(self.compliances[s], self.dampings[s]);
-            let gdx = if gamma > 0.0 {
-                n.dot((x[j] - x_prev[j]) - (x[i] - x_prev[i]))
-            } else {
-                0.0
-            };
-            let lam = self.lambdas[s];
-            let dl = xpbd_delta(l - bound, lam, wi + wj, at, gamma, gdx);
-            let new = if upper {
-                (lam + dl).min(0.0)
-            } else {
-                (lam + dl).max(0.0)
-            };
-            let dl = new - lam;
-            self.lambdas[s] = new;
-            x[i] -= n * (wi * dl);
-            x[j] += n * (wj * dl);
-            if !imp.is_empty() {
-                imp[i] -= n * dl;
-                imp[j] += n * dl;
+            crate::Kernels::Simd => {
+                viscera_simd::project_strain_limits_x8(&mut st, &set, &mut self.lambdas, &k);
             }
         }
     }
+
     /// Largest violation of any limit (m).
     #[must_use]
     pub fn max_violation(&self, x: &[Vec3]) -> f32 {

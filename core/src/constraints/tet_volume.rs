@@ -14,7 +14,7 @@
 //! energy `C² / (2α)` equals the volumetric energy `κ (V − V0)² / (2 V0)`:
 //! `α = 36 V0 / κ`, i.e. `α = 36 V0 c` for a volume compliance `c = 1/κ` (1/Pa).
 
-use super::{xpbd_delta, SubstepCtx};
+use super::SubstepCtx;
 use glam::Vec3;
 
 /// Structure-of-arrays tet-volume storage.
@@ -30,7 +30,14 @@ pub struct TetVolumes {
     pub dampings: Vec<f32>,
     /// Multiplier λ of the current substep.
     pub lambdas: Vec<f32>,
+    /// Colour ranges once coloured (empty before).
+    pub colours: Vec<u32>,
+    /// First colour whose tets may share nodes (projected one at a time).
+    pub serial_from: usize,
 }
+
+/// Most colours before the overflow colour.
+pub const MAX_COLOURS: usize = 64;
 
 /// `6V` and the four gradients of the tet with corners `p`.
 #[inline]
@@ -63,9 +70,34 @@ impl TetVolumes {
         self.compliances.push(alpha);
         self.dampings.push(beta);
         self.lambdas.push(0.0);
+        self.colours.clear();
     }
 
-    /// One Gauss–Seidel sweep over all tets.
+    /// Sort the tets by colour (see the module docs of [`crate::constraints`]); `n`
+    /// is the number of nodes. Idempotent for an already coloured set.
+    pub fn colour(&mut self, n: usize) {
+        if self.colours.last().map(|&c| c as usize) == Some(self.len()) {
+            return;
+        }
+        let c = viscera_simd::Colouring::greedy(n, self.len(), |e| &self.tets[e][..], MAX_COLOURS);
+        let perm = |v: &[f32]| c.order.iter().map(|&k| v[k as usize]).collect::<Vec<_>>();
+        self.rest_6v = perm(&self.rest_6v);
+        self.compliances = perm(&self.compliances);
+        self.dampings = perm(&self.dampings);
+        self.lambdas = perm(&self.lambdas);
+        self.tets = c.order.iter().map(|&k| self.tets[k as usize]).collect();
+        self.colours = c.colours;
+        self.serial_from = c.serial_from;
+    }
+
+    /// Number of colours (after [`Self::colour`]).
+    #[must_use]
+    pub fn colour_count(&self) -> usize {
+        self.colours.len().saturating_sub(1)
+    }
+
+    /// One Gauss–Seidel sweep over all tets, colour by colour (an uncoloured set is
+    /// swept one tet at a time in storage order).
     pub fn project(
         &mut self,
         x: &mut [Vec3],
@@ -73,31 +105,35 @@ impl TetVolumes {
         w: &[f32],
         ctx: &SubstepCtx,
         imp: &mut [Vec3],
+        kernels: crate::Kernels,
     ) {
-        for t in 0..self.tets.len() {
-            let ids = self.tets[t].map(|i| i as usize);
-            let p = ids.map(|i| x[i]);
-            let (v6, g) = six_volume_and_gradients(p);
-            let ws = ids.map(|i| w[i]);
-            let wg2: f32 = (0..4).map(|k| ws[k] * g[k].length_squared()).sum();
-            let (at, gamma) = ctx.alpha_gamma(self.compliances[t], self.dampings[t]);
-            let gdx = if gamma > 0.0 {
-                (0..4).map(|k| g[k].dot(p[k] - x_prev[ids[k]])).sum()
-            } else {
-                0.0
-            };
-            let dl = xpbd_delta(v6 - self.rest_6v[t], self.lambdas[t], wg2, at, gamma, gdx);
-            self.lambdas[t] += dl;
-            for k in 0..4 {
-                x[ids[k]] += g[k] * (ws[k] * dl);
+        let whole = [0, self.len() as u32];
+        let coloured = self.colours.last().map(|&c| c as usize) == Some(self.len());
+        let set = viscera_simd::TetSet {
+            tets: &self.tets,
+            rest_6v: &self.rest_6v,
+            alpha: &self.compliances,
+            beta: &self.dampings,
+            colours: if coloured { &self.colours } else { &whole },
+            serial_from: if coloured { self.serial_from } else { 0 },
+        };
+        let mut st = viscera_simd::ProjectState {
+            x: bytemuck::cast_slice_mut(x),
+            x_prev: bytemuck::cast_slice(x_prev),
+            w,
+            imp: bytemuck::cast_slice_mut(imp),
+        };
+        let k = ctx.constants();
+        match kernels {
+            crate::Kernels::Scalar => {
+                viscera_simd::project_tets(&mut st, &set, &mut self.lambdas, &k)
             }
-            if !imp.is_empty() {
-                for k in 0..4 {
-                    imp[ids[k]] += g[k] * dl;
-                }
+            crate::Kernels::Simd => {
+                viscera_simd::project_tets_x8(&mut st, &set, &mut self.lambdas, &k)
             }
         }
     }
+
     /// Largest relative volume error `|V − V0| / V0` of any tet.
     #[must_use]
     pub fn max_violation(&self, x: &[Vec3]) -> f32 {

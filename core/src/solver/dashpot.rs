@@ -4,15 +4,15 @@
 //! the substep's starting velocities `vⁿ`:
 //!
 //! ```text
-//! (M + D) u = M vⁿ        D u: Σ_springs dt b1 ((u_j − u_i)·n) n  (with signs, see
-//!                          viscera_simd::dashpot_apply; the springs' directions
-//!                          are set up once per solve)
+//! (M + D) u = M vⁿ,   (D u)_a = −c ((u_b − u_a)·n) n,  (D u)_b = −(D u)_a
 //! ```
 //!
-//! restricted to the dynamic nodes; pinned and kinematic nodes keep their velocities,
-//! which enter the right-hand side. `M + D` is symmetric positive definite, so the
-//! system is solved by conjugate gradients with a Jacobi (mass plus dashpot diagonal)
-//! preconditioner, to a relative residual of [`TOLERANCE`] or [`MAX_ITERATIONS`]
+//! for every implicit dashpot `(a, b)` with unit direction `n` (fixed for the solve)
+//! and weight `c = Δt b1`, restricted to the dynamic nodes; pinned and kinematic nodes
+//! keep their velocities, which enter the right-hand side. `M + D` is symmetric
+//! positive definite, so the system is solved by conjugate gradients, preconditioned
+//! by the inverse of each node's 3×3 diagonal block `m I + Σ c n nᵀ`, to a relative
+//! residual of [`TOLERANCE`] or [`MAX_ITERATIONS`]
 //! iterations. Unlike the explicit dashpot this is stable for any `b1` and Δt, and
 //! unlike a single relaxation sweep its damping does not saturate: a larger `b1` keeps
 //! slowing the flow, as the Kelvin–Voigt law says. Because it acts on the starting
@@ -23,7 +23,8 @@
 // the algebra, so index loops are kept here on purpose.
 #![allow(clippy::needless_range_loop)]
 
-use viscera_simd::SpringParams;
+use viscera_simd::kernels::SECOND_NODE;
+use viscera_simd::{NodeAdjacency, SpringParams};
 
 /// In the [`Dashpot::Auto`](super::Dashpot) mode, a node whose explicit dashpot
 /// ratio `Δt Σ b1 (w_i + √(w_i w_j)) / 2` exceeds this has its springs' dashpots
@@ -43,6 +44,8 @@ pub struct DashpotSplit {
     pub b: Vec<u32>,
     /// `b1` of each implicit dashpot (N·s/m).
     pub b1: Vec<f32>,
+    /// Each node's implicit dashpots.
+    pub adjacency: NodeAdjacency,
 }
 
 impl DashpotSplit {
@@ -85,6 +88,7 @@ impl DashpotSplit {
                 self.b1_explicit.push(b1);
             }
         }
+        self.adjacency = NodeAdjacency::build(w.len(), &self.a, &self.b);
     }
 
     /// The implicit dashpots as kernel parameters (only `a`, `b` and `b1` are set).
@@ -106,18 +110,18 @@ pub const TOLERANCE: f32 = 1e-5;
 /// Most conjugate-gradient iterations per substep.
 pub const MAX_ITERATIONS: usize = 200;
 
-/// Scratch of the dashpot solve, one packed `x, y, z` entry per node.
+/// Scratch of the dashpot solve, one packed `x, y, z` entry per node unless noted.
 #[derive(Clone, Debug, Default)]
 pub struct DashpotScratch {
     r: Vec<f32>,
     z: Vec<f32>,
     p: Vec<f32>,
     ap: Vec<f32>,
-    diag: Vec<f32>,
-    m3: Vec<f32>,
-    mask: Vec<f32>,
+    /// Inverse 3×3 diagonal blocks, six values (xx, yy, zz, xy, xz, yz) per node.
+    inv_block: Vec<f32>,
     dirs: Vec<f32>,
     coef: Vec<f32>,
+    per_spring: Vec<f32>,
     /// Iterations used by the last solve.
     pub last_iterations: usize,
 }
@@ -125,120 +129,185 @@ pub struct DashpotScratch {
 impl DashpotScratch {
     /// Size the buffers for `n` nodes and `springs` springs.
     pub fn resize(&mut self, n: usize, springs: usize) {
-        for v in [
-            &mut self.r,
-            &mut self.z,
-            &mut self.p,
-            &mut self.ap,
-            &mut self.diag,
-            &mut self.m3,
-            &mut self.mask,
-        ] {
+        for v in [&mut self.r, &mut self.z, &mut self.p, &mut self.ap] {
             v.resize(3 * n, 0.0);
         }
+        self.inv_block.resize(6 * n, 0.0);
         self.dirs.resize(3 * springs, 0.0);
         self.coef.resize(springs, 0.0);
+        self.per_spring.resize(3 * springs, 0.0);
     }
 }
 
+/// `D u` per spring (the first node's share) with the chosen kernels.
+fn per_spring(
+    k: crate::Kernels,
+    sp: &SpringParams<'_>,
+    dirs: &[f32],
+    coef: &[f32],
+    u: &[f32],
+    out: &mut [f32],
+) {
+    match k {
+        crate::Kernels::Scalar => viscera_simd::dashpot_per_spring(sp.a, sp.b, dirs, coef, u, out),
+        crate::Kernels::Simd => viscera_simd::dashpot_per_spring_x8(sp.a, sp.b, dirs, coef, u, out),
+    }
+}
+
+/// Sum of node `i`'s per-spring shares.
+#[inline]
+fn node_sum(adj: &NodeAdjacency, per: &[f32], i: usize) -> [f32; 3] {
+    let (lo, hi) = (adj.offsets[i] as usize, adj.offsets[i + 1] as usize);
+    let mut acc = [0.0f32; 3];
+    for &e in &adj.entries[lo..hi] {
+        let s = (e & !SECOND_NODE) as usize;
+        // The second node's share is the negation: flip the sign bit, no branch.
+        let flip = e & SECOND_NODE;
+        let f = &per[3 * s..3 * s + 3];
+        acc[0] += f32::from_bits(f[0].to_bits() ^ flip);
+        acc[1] += f32::from_bits(f[1].to_bits() ^ flip);
+        acc[2] += f32::from_bits(f[2].to_bits() ^ flip);
+    }
+    acc
+}
+
+/// `z = B⁻¹ r` for a node's inverse block `b` (xx, yy, zz, xy, xz, yz).
+#[inline]
+fn block_apply(b: &[f32], r: &[f32]) -> [f32; 3] {
+    [
+        b[0] * r[0] + b[3] * r[1] + b[4] * r[2],
+        b[3] * r[0] + b[1] * r[1] + b[5] * r[2],
+        b[4] * r[0] + b[5] * r[1] + b[2] * r[2],
+    ]
+}
+
 /// Solve the dashpot step in place on the packed velocities `v`.
+///
+/// `adj` is the node adjacency of the springs in `springs`. Conjugate gradients on
+/// `(M + D) u = M vⁿ` over the dynamic nodes, preconditioned by the inverse of each
+/// node's 3×3 diagonal block `m I + Σ c n nᵀ` (block Jacobi), started from `u = vⁿ`,
+/// stopped when the residual falls below [`TOLERANCE`] times the larger of `|M vⁿ|`
+/// and the starting residual. The spring parts of the operator run in the chosen
+/// kernels; the node loops are shared, so both kernels give the same bits.
+#[allow(clippy::too_many_arguments)]
 pub fn solve(
     x: &[f32],
     v: &mut [f32],
     masses: &[f32],
     w: &[f32],
     springs: &SpringParams<'_>,
+    adj: &NodeAdjacency,
     dt: f32,
+    kernels: crate::Kernels,
     s: &mut DashpotScratch,
 ) {
     let n = w.len();
-    let dynamic = |k: usize| w[k / 3] > 0.0;
-    // The springs' directions and weights, once for the whole solve.
-    viscera_simd::dashpot_setup(x, springs, dt, &mut s.dirs, &mut s.coef);
-    let (sa, sb) = (springs.a, springs.b);
-    // Right-hand side: M vⁿ on dynamic rows, minus D applied to the fixed nodes'
-    // velocities.
-    s.p.fill(0.0);
-    for k in 0..3 * n {
-        if !dynamic(k) {
-            s.p[k] = v[k];
+    match kernels {
+        crate::Kernels::Scalar => {
+            viscera_simd::dashpot_setup_lanes(x, springs, dt, &mut s.dirs, &mut s.coef)
+        }
+        crate::Kernels::Simd => {
+            viscera_simd::dashpot_setup_x8(x, springs, dt, &mut s.dirs, &mut s.coef)
         }
     }
-    s.ap.fill(0.0);
-    viscera_simd::dashpot_apply(sa, sb, &s.dirs, &s.coef, &s.p, &mut s.ap);
-    // Jacobi diagonal: m + Σ dt b1 n_c² over the node's springs.
-    for k in 0..3 * n {
-        s.diag[k] = masses[k / 3];
-    }
-    for sp in 0..sa.len() {
-        let (i, j, c) = (sa[sp] as usize, sb[sp] as usize, s.coef[sp]);
-        for a in 0..3 {
-            let d = c * s.dirs[3 * sp + a] * s.dirs[3 * sp + a];
-            s.diag[3 * i + a] += d;
-            s.diag[3 * j + a] += d;
+    let m_springs = springs.a.len();
+    // Inverse diagonal blocks (0 on fixed nodes, which keeps r, z and p 0 there).
+    for i in 0..n {
+        let b = &mut s.inv_block[6 * i..6 * i + 6];
+        if w[i] <= 0.0 {
+            b.fill(0.0);
+            continue;
         }
-    }
-    // Initial guess u = vⁿ (dynamic rows); residual r = b − A u.
-    for k in 0..3 * n {
-        s.p[k] = if dynamic(k) { v[k] } else { 0.0 };
-    }
-    let mut bnorm2 = 0.0_f64;
-    for k in 0..3 * n {
-        if dynamic(k) {
-            let b = masses[k / 3] * v[k] - s.ap[k];
-            bnorm2 += f64::from(b) * f64::from(b);
-            s.r[k] = b;
-        } else {
-            s.r[k] = 0.0;
+        let m = masses[i];
+        let (mut xx, mut yy, mut zz, mut xy, mut xz, mut yz) = (m, m, m, 0.0, 0.0, 0.0);
+        let (lo, hi) = (adj.offsets[i] as usize, adj.offsets[i + 1] as usize);
+        for &e in &adj.entries[lo..hi] {
+            let sp = (e & !SECOND_NODE) as usize;
+            let c = s.coef[sp];
+            let d = [
+                s.dirs[sp],
+                s.dirs[m_springs + sp],
+                s.dirs[2 * m_springs + sp],
+            ];
+            xx += c * d[0] * d[0];
+            yy += c * d[1] * d[1];
+            zz += c * d[2] * d[2];
+            xy += c * d[0] * d[1];
+            xz += c * d[0] * d[2];
+            yz += c * d[1] * d[2];
         }
+        // Symmetric positive definite: invert by cofactors.
+        let c00 = yy * zz - yz * yz;
+        let c01 = xz * yz - xy * zz;
+        let c02 = xy * yz - xz * yy;
+        let det = xx * c00 + xy * c01 + xz * c02;
+        let inv = 1.0 / det;
+        b[0] = c00 * inv;
+        b[1] = (xx * zz - xz * xz) * inv;
+        b[2] = (xx * yy - xy * xy) * inv;
+        b[3] = c01 * inv;
+        b[4] = c02 * inv;
+        b[5] = (xy * xz - xx * yz) * inv;
     }
-    s.ap.fill(0.0);
-    viscera_simd::dashpot_apply(sa, sb, &s.dirs, &s.coef, &s.p, &mut s.ap);
-    for k in 0..3 * n {
-        if dynamic(k) {
-            s.r[k] -= masses[k / 3] * s.p[k] + s.ap[k];
+    // u₀ = vⁿ; r₀ = M vⁿ − (M + D) u₀ − D v_fixed = −(D vⁿ) on dynamic rows.
+    per_spring(kernels, springs, &s.dirs, &s.coef, v, &mut s.per_spring);
+    let (mut mv2, mut rr, mut rz) = (0.0_f64, 0.0_f64, 0.0_f64);
+    for i in 0..n {
+        let k = 3 * i;
+        if w[i] <= 0.0 {
+            s.r[k..k + 3].fill(0.0);
+            s.z[k..k + 3].fill(0.0);
+            s.p[k..k + 3].fill(0.0);
+            continue;
         }
+        let d = node_sum(adj, &s.per_spring, i);
+        let r = [-d[0], -d[1], -d[2]];
+        let z = block_apply(&s.inv_block[6 * i..6 * i + 6], &r);
+        s.r[k..k + 3].copy_from_slice(&r);
+        s.z[k..k + 3].copy_from_slice(&z);
+        s.p[k..k + 3].copy_from_slice(&z);
+        let m = masses[i];
+        let mv = [m * v[k], m * v[k + 1], m * v[k + 2]];
+        mv2 += f64::from(mv[0] * mv[0] + mv[1] * mv[1] + mv[2] * mv[2]);
+        rr += f64::from(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]);
+        rz += f64::from(r[0] * z[0] + r[1] * z[1] + r[2] * z[2]);
     }
-    // From here on the loops are branch-free: `m3` is the mass per component and
-    // `diag` holds the inverse Jacobi diagonal, both 0 on fixed rows, where r, z and p
-    // stay 0 too. u lives in v (dynamic rows); p is the search direction.
-    for k in 0..3 * n {
-        let dynamic = dynamic(k);
-        s.m3[k] = if dynamic { masses[k / 3] } else { 0.0 };
-        s.mask[k] = if dynamic { 1.0 } else { 0.0 };
-        s.diag[k] = if dynamic { 1.0 / s.diag[k] } else { 0.0 };
-    }
-    let tol2 = f64::from(TOLERANCE) * f64::from(TOLERANCE) * bnorm2.max(f64::MIN_POSITIVE);
-    let (mut rz, mut rr) = (0.0_f64, 0.0_f64);
-    for k in 0..3 * n {
-        s.z[k] = s.r[k] * s.diag[k];
-        s.p[k] = s.z[k];
-        rz += f64::from(s.r[k]) * f64::from(s.z[k]);
-        rr += f64::from(s.r[k]) * f64::from(s.r[k]);
-    }
+    let scale2 = mv2.max(rr).max(f64::MIN_POSITIVE);
+    let tol2 = f64::from(TOLERANCE) * f64::from(TOLERANCE) * scale2;
     let mut it = 0;
     while it < MAX_ITERATIONS && rr > tol2 {
-        s.ap.fill(0.0);
-        viscera_simd::dashpot_apply(sa, sb, &s.dirs, &s.coef, &s.p, &mut s.ap);
+        per_spring(kernels, springs, &s.dirs, &s.coef, &s.p, &mut s.per_spring);
         let mut pap = 0.0_f64;
-        for k in 0..3 * n {
-            let ap = (s.ap[k] + s.m3[k] * s.p[k]) * s.mask[k];
-            s.ap[k] = ap;
-            pap += f64::from(s.p[k]) * f64::from(ap);
+        for i in 0..n {
+            let k = 3 * i;
+            if w[i] <= 0.0 {
+                s.ap[k..k + 3].fill(0.0);
+                continue;
+            }
+            let d = node_sum(adj, &s.per_spring, i);
+            let m = masses[i];
+            let p = &s.p[k..k + 3];
+            let ap = [m * p[0] + d[0], m * p[1] + d[1], m * p[2] + d[2]];
+            pap += f64::from(p[0] * ap[0] + p[1] * ap[1] + p[2] * ap[2]);
+            s.ap[k..k + 3].copy_from_slice(&ap);
         }
         if pap <= 0.0 {
             break;
         }
         let alpha = (rz / pap) as f32;
         let (mut rz_new, mut rr_new) = (0.0_f64, 0.0_f64);
-        for k in 0..3 * n {
-            v[k] += alpha * s.p[k];
-            let r = s.r[k] - alpha * s.ap[k];
-            s.r[k] = r;
-            let z = r * s.diag[k];
-            s.z[k] = z;
-            rz_new += f64::from(r) * f64::from(z);
-            rr_new += f64::from(r) * f64::from(r);
+        for i in 0..n {
+            let k = 3 * i;
+            let mut r = [0.0f32; 3];
+            for c in 0..3 {
+                v[k + c] += alpha * s.p[k + c];
+                r[c] = s.r[k + c] - alpha * s.ap[k + c];
+            }
+            let z = block_apply(&s.inv_block[6 * i..6 * i + 6], &r);
+            s.r[k..k + 3].copy_from_slice(&r);
+            s.z[k..k + 3].copy_from_slice(&z);
+            rz_new += f64::from(r[0] * z[0] + r[1] * z[1] + r[2] * z[2]);
+            rr_new += f64::from(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]);
         }
         let beta = (rz_new / rz.max(f64::MIN_POSITIVE)) as f32;
         rz = rz_new;

@@ -19,7 +19,7 @@
 //! 4. `v ← (x − x_prev) / Δt`, computed as `v_pred + (x − x̃) / Δt` for dynamic nodes
 //!    (the same in exact arithmetic, without the `f32` cancellation at small Δt).
 
-use super::SolverSettings;
+use super::{Kernels, SolverSettings};
 use crate::constraints::{
     Attachments, Colliders, Contacts, PairKind, Planes, StrainLimits, SubstepCtx, SurfaceVolumes,
     TetVolumes,
@@ -107,6 +107,10 @@ pub struct System {
     pub collision_seconds: f64,
     /// Position of each node in `kinematic_nodes`, `u32::MAX` for other nodes.
     pub kinematic_slot: Vec<u32>,
+    /// Each node's springs (for gathering per-spring forces per node).
+    pub spring_adjacency: viscera_simd::NodeAdjacency,
+    /// Per-spring results, packed `x, y, z` per spring (scratch).
+    pub per_spring: Vec<f32>,
 }
 
 impl System {
@@ -125,6 +129,12 @@ impl System {
             planes: !self.planes.is_empty(),
             contacts: !self.colliders.is_empty(),
         };
+        let n = self.nodes.len();
+        self.strain_limits.colour(n);
+        self.tet_volumes.colour(n);
+        self.spring_adjacency =
+            viscera_simd::NodeAdjacency::build(n, &self.springs.a, &self.springs.b);
+        self.per_spring.resize(3 * self.springs.len(), 0.0);
         self.kinematic_slot = vec![u32::MAX; self.nodes.len()];
         for (k, &i) in self.kinematic_nodes.iter().enumerate() {
             self.kinematic_slot[i as usize] = k as u32;
@@ -141,6 +151,7 @@ impl System {
         let dt = settings.frame_dt / n_sub as f32;
         let ctx = SubstepCtx::new(dt);
         let plan = self.plan;
+        let kernels = settings.kernels;
         if plan.kinematic {
             for (k, &i) in self.kinematic_nodes.iter().enumerate() {
                 self.kinematic_start[k] = self.nodes.positions[i as usize];
@@ -158,17 +169,34 @@ impl System {
         }
         let implicit = plan.dashpots && !self.dashpot_split.a.is_empty();
         for s in 0..n_sub {
-            self.forces.fill(Vec3::ZERO);
             {
                 let x = bytemuck::cast_slice::<Vec3, f32>(&self.nodes.positions);
                 let f = bytemuck::cast_slice_mut::<Vec3, f32>(&mut self.forces);
+                let ext: &[f32] = if plan.external_forces {
+                    bytemuck::cast_slice(&self.nodes.external_forces)
+                } else {
+                    &[]
+                };
                 if plan.springs {
                     let v = bytemuck::cast_slice::<Vec3, f32>(&self.nodes.velocities);
                     let mut p = self.springs.params();
                     if plan.dashpots {
                         p.b1 = &self.dashpot_split.b1_explicit;
                     }
-                    viscera_simd::spring_forces(x, v, &p, plan.dashpots, f);
+                    let out = &mut self.per_spring;
+                    match kernels {
+                        Kernels::Scalar => {
+                            viscera_simd::spring_forces_per_spring(x, v, &p, plan.dashpots, out);
+                        }
+                        Kernels::Simd => {
+                            viscera_simd::spring_forces_per_spring_x8(x, v, &p, plan.dashpots, out);
+                        }
+                    }
+                    viscera_simd::gather_per_node(&self.spring_adjacency, out, ext, f);
+                } else if plan.external_forces {
+                    f.copy_from_slice(ext);
+                } else {
+                    f.fill(0.0);
                 }
                 if plan.maxwell {
                     let sp = &mut self.springs;
@@ -185,11 +213,6 @@ impl System {
                     );
                 }
             }
-            if plan.external_forces {
-                for (f, e) in self.forces.iter_mut().zip(&self.nodes.external_forces) {
-                    *f += *e;
-                }
-            }
             let nodes = &mut self.nodes;
             if implicit {
                 super::dashpot::solve(
@@ -198,7 +221,9 @@ impl System {
                     &nodes.masses,
                     &nodes.inv_masses,
                     &self.dashpot_split.implicit_params(),
+                    &self.dashpot_split.adjacency,
                     dt,
+                    kernels,
                     &mut self.dashpot,
                 );
             }
@@ -253,10 +278,10 @@ impl System {
             let last_it = settings.iterations.saturating_sub(1);
             for it in 0..settings.iterations {
                 if plan.strain_limits {
-                    self.strain_limits.project(x, xp, w, &ctx, imp);
+                    self.strain_limits.project(x, xp, w, &ctx, imp, kernels);
                 }
                 if plan.tet_volumes {
-                    self.tet_volumes.project(x, xp, w, &ctx, imp);
+                    self.tet_volumes.project(x, xp, w, &ctx, imp, kernels);
                 }
                 if plan.surface_volumes {
                     self.surface_volumes.project(x, xp, w, &ctx, imp);

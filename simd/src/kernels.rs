@@ -1,0 +1,737 @@
+//! The hot kernels, each written once over [`Lanes`] and offered as a scalar twin
+//! (`name`) and an eight-lane twin (`name_x8`) that give bit-identical results.
+//!
+//! # Chunks and padding lanes
+//! A kernel walks its elements in chunks of `L::N` (1 or 8). A chunk shorter than
+//! `L::N` — the tail of an array or of a colour — fills its padding lanes with a copy
+//! of its first element: they compute finite, meaningless values that are never
+//! written anywhere, so a padding lane is an exact no-op.
+//!
+//! # Colours
+//! The constraint kernels ([`project_tets`], [`project_strain_limits`]) receive their
+//! constraints sorted by colour, with `colours[c]..colours[c + 1]` the range of
+//! colour `c`: no two constraints of a colour share a node. A chunk's lanes therefore
+//! touch distinct nodes, so the chunk's corrections can be computed together from the
+//! positions gathered at its start and written back lane by lane; the result equals
+//! projecting the chunk's constraints one after the other (Gauss–Seidel in colour
+//! order), which is what the scalar twin does.
+//!
+//! # Per-element results gathered per node
+//! Spring forces and the implicit dashpot operator are computed per spring into a
+//! buffer ([`spring_forces_per_spring`], [`dashpot_per_spring`]) and then summed per
+//! node through a [`NodeAdjacency`] (a CSR list of each node's springs) by
+//! [`gather_per_node`]: no scatter, no atomics, a fixed summation order per node, so
+//! the sums do not depend on how the springs are split into chunks or across threads.
+
+use crate::lanes::{Lanes, V3};
+use crate::{SpringParams, SubstepConstants};
+use wide::f32x8;
+
+/// Which nodes each spring touches, inverted: for every node, its springs.
+///
+/// Entry `e` of `entries` (for `offsets[i] <= e < offsets[i + 1]`) names a spring of
+/// node `i`: the spring index in the low 31 bits, and the top bit set when `i` is the
+/// spring's second node `b` (whose share is the negated per-spring value).
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct NodeAdjacency {
+    /// Start of each node's entries; `n + 1` values.
+    pub offsets: Vec<u32>,
+    /// Spring index with the second-node flag in bit 31.
+    pub entries: Vec<u32>,
+}
+
+/// Bit 31 of a [`NodeAdjacency`] entry: the node is the spring's second endpoint.
+pub const SECOND_NODE: u32 = 1 << 31;
+
+impl NodeAdjacency {
+    /// The adjacency of `n` nodes and the springs `a[s]`–`b[s]`; within a node the
+    /// springs are in increasing index order.
+    ///
+    /// # Panics
+    /// If a spring names a node `>= n` or there are `2³¹` springs or more.
+    #[must_use]
+    pub fn build(n: usize, a: &[u32], b: &[u32]) -> Self {
+        assert!(a.len() < SECOND_NODE as usize, "too many springs");
+        let mut counts = vec![0u32; n + 1];
+        for (&i, &j) in a.iter().zip(b) {
+            counts[i as usize + 1] += 1;
+            counts[j as usize + 1] += 1;
+        }
+        for k in 0..n {
+            counts[k + 1] += counts[k];
+        }
+        let offsets = counts.clone();
+        let mut fill = counts;
+        let mut entries = vec![0u32; 2 * a.len()];
+        for (s, (&i, &j)) in a.iter().zip(b).enumerate() {
+            entries[fill[i as usize] as usize] = s as u32;
+            fill[i as usize] += 1;
+            entries[fill[j as usize] as usize] = s as u32 | SECOND_NODE;
+            fill[j as usize] += 1;
+        }
+        Self { offsets, entries }
+    }
+
+    /// Number of nodes.
+    #[must_use]
+    pub fn nodes(&self) -> usize {
+        self.offsets.len().saturating_sub(1)
+    }
+}
+
+/// `out[i] = base[i] + Σ ± per_spring[s]` over node `i`'s springs (`+` at the first
+/// node, `−` at the second), packed `x, y, z`; `base` empty means zero. Summed in
+/// adjacency order, the same for every kernel width and thread split.
+pub fn gather_per_node(adj: &NodeAdjacency, per_spring: &[f32], base: &[f32], out: &mut [f32]) {
+    for i in 0..adj.nodes() {
+        let (lo, hi) = (adj.offsets[i] as usize, adj.offsets[i + 1] as usize);
+        let mut acc = if base.is_empty() {
+            [0.0f32; 3]
+        } else {
+            [base[3 * i], base[3 * i + 1], base[3 * i + 2]]
+        };
+        for &e in &adj.entries[lo..hi] {
+            let s = (e & !SECOND_NODE) as usize;
+            // The second node's share is the negation: flip the sign bit, no branch.
+            let flip = e & SECOND_NODE;
+            let f = &per_spring[3 * s..3 * s + 3];
+            acc[0] += f32::from_bits(f[0].to_bits() ^ flip);
+            acc[1] += f32::from_bits(f[1].to_bits() ^ flip);
+            acc[2] += f32::from_bits(f[2].to_bits() ^ flip);
+        }
+        out[3 * i..3 * i + 3].copy_from_slice(&acc);
+    }
+}
+
+/// The lane's element index: `start + k`, or `start` for a padding lane.
+#[inline(always)]
+fn lane_index(start: usize, count: usize, k: usize) -> usize {
+    start + if k < count { k } else { 0 }
+}
+
+/// Store lanes `0..count` of `v` into the per-element packed buffer at `start`.
+#[inline(always)]
+fn store_packed<L: Lanes>(out: &mut [f32], start: usize, count: usize, v: V3<L>) {
+    let u = v.unpack();
+    for (k, uk) in u.iter().enumerate().take(count) {
+        out[3 * (start + k)..3 * (start + k) + 3].copy_from_slice(uk);
+    }
+}
+
+/// The cubic-then-linear law over lanes; equal to [`crate::elastic_force`] on every
+/// lane (all three branches are evaluated and the right one selected).
+#[inline(always)]
+pub fn elastic_force_lanes<L: Lanes>(e: L, k1: L, k2: L) -> L {
+    let zero = L::splat(0.0);
+    let lin = k2 * e;
+    let cub = k1 * e * e * e;
+    let es = (k2 / (L::splat(3.0) * k1)).sqrt();
+    let a = e.abs();
+    let tail = (k1 * es * es * es + k2 * (a - es)).copysign(e);
+    let both = L::select(a.le(es), cub, tail);
+    L::select(k1.le(zero), lin, L::select(k2.le(zero), cub, both))
+}
+
+#[inline(always)]
+fn spring_chunk<L: Lanes>(
+    x: &[f32],
+    v: &[f32],
+    p: &SpringParams<'_>,
+    dashpot: bool,
+    start: usize,
+    count: usize,
+    out: &mut [f32],
+) {
+    let s = |k| lane_index(start, count, k);
+    let xi = V3::<L>::gather(x, |k| p.a[s(k)] as usize);
+    let xj = V3::<L>::gather(x, |k| p.b[s(k)] as usize);
+    let d = xj.sub(xi);
+    let l = d.dot(d).sqrt();
+    let valid = L::splat(f32::MIN_POSITIVE).lt(l);
+    let n = V3(d.0 / l, d.1 / l, d.2 / l);
+    let e = l - L::load(p.rest, start, count);
+    let mut f = elastic_force_lanes(e, L::load(p.k1, start, count), L::load(p.k2, start, count));
+    if dashpot {
+        let vi = V3::<L>::gather(v, |k| p.a[s(k)] as usize);
+        let vj = V3::<L>::gather(v, |k| p.b[s(k)] as usize);
+        f = f + L::load(p.b1, start, count) * vj.sub(vi).dot(n);
+    }
+    let f = L::select(valid, f, L::splat(0.0));
+    // A zero-length spring has n = NaN; its force is 0, not NaN · 0.
+    let zero = L::splat(0.0);
+    let fv = V3(
+        L::select(valid, n.0 * f, zero),
+        L::select(valid, n.1 * f, zero),
+        L::select(valid, n.2 * f, zero),
+    );
+    store_packed(out, start, count, fv);
+}
+
+fn spring_forces_per_spring_impl<L: Lanes>(
+    x: &[f32],
+    v: &[f32],
+    p: &SpringParams<'_>,
+    dashpot: bool,
+    out: &mut [f32],
+) {
+    let n = p.a.len();
+    let mut start = 0;
+    while start < n {
+        let count = L::N.min(n - start);
+        spring_chunk::<L>(x, v, p, dashpot, start, count, out);
+        start += count;
+    }
+}
+
+/// Per-spring force on each spring's first node (N), packed `x, y, z` per spring into
+/// `out` (`3 × springs` values): the cubic-then-linear law plus, when `dashpot`, the
+/// `b1` dashpot; 0 for a zero-length spring. The scalar twin.
+pub fn spring_forces_per_spring(
+    x: &[f32],
+    v: &[f32],
+    p: &SpringParams<'_>,
+    dashpot: bool,
+    out: &mut [f32],
+) {
+    spring_forces_per_spring_impl::<f32>(x, v, p, dashpot, out);
+}
+
+/// Eight-lane twin of [`spring_forces_per_spring`] (bit-identical).
+pub fn spring_forces_per_spring_x8(
+    x: &[f32],
+    v: &[f32],
+    p: &SpringParams<'_>,
+    dashpot: bool,
+    out: &mut [f32],
+) {
+    spring_forces_per_spring_impl::<f32x8>(x, v, p, dashpot, out);
+}
+
+fn dashpot_setup_impl<L: Lanes>(
+    x: &[f32],
+    p: &SpringParams<'_>,
+    dt: f32,
+    dirs: &mut [f32],
+    coef: &mut [f32],
+) {
+    let n = p.a.len();
+    let mut start = 0;
+    let zero = L::splat(0.0);
+    while start < n {
+        let count = L::N.min(n - start);
+        let s = |k| lane_index(start, count, k);
+        let xi = V3::<L>::gather(x, |k| p.a[s(k)] as usize);
+        let xj = V3::<L>::gather(x, |k| p.b[s(k)] as usize);
+        let d = xj.sub(xi);
+        let l = d.dot(d).sqrt();
+        let b1 = L::load(p.b1, start, count);
+        let ok = L::and(zero.lt(b1), L::splat(f32::MIN_POSITIVE).lt(l));
+        let inv = L::select(ok, L::splat(1.0) / l, zero);
+        let u = d.scale(inv);
+        let c = L::select(ok, L::splat(dt) * b1, zero);
+        let (ux, uy, uz, cc) = (u.0.to_lanes(), u.1.to_lanes(), u.2.to_lanes(), c.to_lanes());
+        dirs[start..start + count].copy_from_slice(&ux[..count]);
+        dirs[n + start..n + start + count].copy_from_slice(&uy[..count]);
+        dirs[2 * n + start..2 * n + start + count].copy_from_slice(&uz[..count]);
+        coef[start..start + count].copy_from_slice(&cc[..count]);
+        start += count;
+    }
+}
+
+/// The implicit dashpot's operator at positions `x`: per spring its unit direction
+/// `n` (stored by component: `dirs[s]`, `dirs[m + s]`, `dirs[2m + s]` for `m` springs) and weight `coef = dt b1` (0 without dashpot or at zero
+/// length). The scalar twin.
+pub fn dashpot_setup_lanes(
+    x: &[f32],
+    p: &SpringParams<'_>,
+    dt: f32,
+    dirs: &mut [f32],
+    coef: &mut [f32],
+) {
+    dashpot_setup_impl::<f32>(x, p, dt, dirs, coef);
+}
+
+/// Eight-lane twin of [`dashpot_setup_lanes`] (bit-identical).
+pub fn dashpot_setup_x8(
+    x: &[f32],
+    p: &SpringParams<'_>,
+    dt: f32,
+    dirs: &mut [f32],
+    coef: &mut [f32],
+) {
+    dashpot_setup_impl::<f32x8>(x, p, dt, dirs, coef);
+}
+
+fn dashpot_per_spring_impl<L: Lanes>(
+    a: &[u32],
+    b: &[u32],
+    dirs: &[f32],
+    coef: &[f32],
+    u: &[f32],
+    out: &mut [f32],
+) {
+    let n = a.len();
+    let mut start = 0;
+    while start < n {
+        let count = L::N.min(n - start);
+        let s = |k| lane_index(start, count, k);
+        let ui = V3::<L>::gather(u, |k| a[s(k)] as usize);
+        let uj = V3::<L>::gather(u, |k| b[s(k)] as usize);
+        let dir = V3(
+            L::load(dirs, start, count),
+            L::load(dirs, n + start, count),
+            L::load(dirs, 2 * n + start, count),
+        );
+        let c = L::load(coef, start, count);
+        let q = -(c * uj.sub(ui).dot(dir));
+        store_packed(out, start, count, dir.scale(q));
+        start += count;
+    }
+}
+
+/// The dashpot operator per spring: `out_s = −c ((u_b − u_a) · n) n`, the share of
+/// the spring's first node (the second node's is its negation), for
+/// [`gather_per_node`]. The scalar twin.
+pub fn dashpot_per_spring(
+    a: &[u32],
+    b: &[u32],
+    dirs: &[f32],
+    coef: &[f32],
+    u: &[f32],
+    out: &mut [f32],
+) {
+    dashpot_per_spring_impl::<f32>(a, b, dirs, coef, u, out);
+}
+
+/// Eight-lane twin of [`dashpot_per_spring`] (bit-identical).
+pub fn dashpot_per_spring_x8(
+    a: &[u32],
+    b: &[u32],
+    dirs: &[f32],
+    coef: &[f32],
+    u: &[f32],
+    out: &mut [f32],
+) {
+    dashpot_per_spring_impl::<f32x8>(a, b, dirs, coef, u, out);
+}
+
+/// Tet-volume constraints in colour order, as the kernels read them.
+#[derive(Debug)]
+pub struct TetSet<'a> {
+    /// Corners of each tet.
+    pub tets: &'a [[u32; 4]],
+    /// Rest `6 V0` (m³).
+    pub rest_6v: &'a [f32],
+    /// Compliance α.
+    pub alpha: &'a [f32],
+    /// Damping β.
+    pub beta: &'a [f32],
+    /// Colour ranges: colour `c` is `colours[c]..colours[c + 1]`.
+    pub colours: &'a [u32],
+    /// First colour whose constraints may share nodes (projected one at a time).
+    pub serial_from: usize,
+}
+
+/// Positions, previous positions, inverse masses and the impulse recorder of a
+/// projection (all packed `x, y, z` per node except `w`, one per node; `imp` empty
+/// records nothing).
+#[derive(Debug)]
+pub struct ProjectState<'a> {
+    /// Positions (m), updated in place.
+    pub x: &'a mut [f32],
+    /// Positions at the substep's start (m).
+    pub x_prev: &'a [f32],
+    /// Inverse masses (1/kg).
+    pub w: &'a [f32],
+    /// Impulse recorder (`∇C Δλ` per node) or empty.
+    pub imp: &'a mut [f32],
+}
+
+/// XPBD increment over lanes (see the core crate's `xpbd_delta`): 0 where the
+/// denominator is not positive.
+#[inline(always)]
+fn xpbd_delta_lanes<L: Lanes>(c: L, lambda: L, wgrad2: L, at: L, gamma: L, gdx: L) -> L {
+    let den = (L::splat(1.0) + gamma) * wgrad2 + at;
+    let num = -c - at * lambda - gamma * gdx;
+    L::select(
+        L::splat(f32::MIN_POSITIVE).lt(den),
+        num / den,
+        L::splat(0.0),
+    )
+}
+
+#[inline(always)]
+fn tet_chunk<L: Lanes>(
+    st: &mut ProjectState<'_>,
+    set: &TetSet<'_>,
+    lambdas: &mut [f32],
+    k: &SubstepConstants,
+    start: usize,
+    count: usize,
+) {
+    let t = |q| lane_index(start, count, q);
+    let id = |q: usize, c: usize| set.tets[t(q)][c] as usize;
+    let x: &[f32] = st.x;
+    let p = [
+        V3::<L>::gather(x, |q| id(q, 0)),
+        V3::<L>::gather(x, |q| id(q, 1)),
+        V3::<L>::gather(x, |q| id(q, 2)),
+        V3::<L>::gather(x, |q| id(q, 3)),
+    ];
+    let (e1, e2, e3) = (p[1].sub(p[0]), p[2].sub(p[0]), p[3].sub(p[0]));
+    let g1 = e2.cross(e3);
+    let g2 = e3.cross(e1);
+    let g3 = e1.cross(e2);
+    let g = [g1.add(g2).add(g3).neg(), g1, g2, g3];
+    let v6 = e1.dot(g1);
+    let w = [
+        L::from_fn(|q| st.w[id(q, 0)]),
+        L::from_fn(|q| st.w[id(q, 1)]),
+        L::from_fn(|q| st.w[id(q, 2)]),
+        L::from_fn(|q| st.w[id(q, 3)]),
+    ];
+    let wg2 = w[0] * g[0].dot(g[0])
+        + w[1] * g[1].dot(g[1])
+        + w[2] * g[2].dot(g[2])
+        + w[3] * g[3].dot(g[3]);
+    let alpha = L::load(set.alpha, start, count);
+    let beta = L::load(set.beta, start, count);
+    let at = alpha * L::splat(k.inv_dt2);
+    let gamma = alpha * beta / L::splat(k.dt);
+    let zero = L::splat(0.0);
+    let damped = zero.lt(gamma);
+    let gdx = if L::any(damped) {
+        let mut s = zero;
+        for (c, (gc, pc)) in g.iter().zip(&p).enumerate() {
+            let xp = V3::<L>::gather(st.x_prev, |q| id(q, c));
+            s = s + gc.dot(pc.sub(xp));
+        }
+        L::select(damped, s, zero)
+    } else {
+        zero
+    };
+    let lam = L::load(lambdas, start, count);
+    let c = v6 - L::load(set.rest_6v, start, count);
+    let dl = xpbd_delta_lanes(c, lam, wg2, at, gamma, gdx);
+    let new_lam = lam + dl;
+    let xn = [
+        p[0].add(g[0].scale(w[0] * dl)),
+        p[1].add(g[1].scale(w[1] * dl)),
+        p[2].add(g[2].scale(w[2] * dl)),
+        p[3].add(g[3].scale(w[3] * dl)),
+    ];
+    let record = !st.imp.is_empty();
+    lambdas[start..start + count].copy_from_slice(&new_lam.to_lanes()[..count]);
+    let xn = [
+        xn[0].unpack(),
+        xn[1].unpack(),
+        xn[2].unpack(),
+        xn[3].unpack(),
+    ];
+    for q in 0..count {
+        for (c, xc) in xn.iter().enumerate() {
+            let i = id(q, c);
+            if st.w[i] > 0.0 {
+                st.x[3 * i..3 * i + 3].copy_from_slice(&xc[q]);
+            }
+        }
+    }
+    if record {
+        let gi = [
+            g[0].scale(dl),
+            g[1].scale(dl),
+            g[2].scale(dl),
+            g[3].scale(dl),
+        ];
+        let gi = gi.map(|v| v.unpack());
+        for q in 0..count {
+            for (c, gc) in gi.iter().enumerate() {
+                let i = id(q, c);
+                let d = gc[q];
+                st.imp[3 * i] += d[0];
+                st.imp[3 * i + 1] += d[1];
+                st.imp[3 * i + 2] += d[2];
+            }
+        }
+    }
+}
+
+fn project_tets_impl<L: Lanes>(
+    st: &mut ProjectState<'_>,
+    set: &TetSet<'_>,
+    lambdas: &mut [f32],
+    k: &SubstepConstants,
+) {
+    for (ci, c) in set.colours.windows(2).enumerate() {
+        let (lo, hi) = (c[0] as usize, c[1] as usize);
+        if ci >= set.serial_from {
+            // The overflow colour may share nodes: one constraint at a time.
+            for start in lo..hi {
+                tet_chunk::<f32>(st, set, lambdas, k, start, 1);
+            }
+            continue;
+        }
+        let mut start = lo;
+        while start < hi {
+            let count = L::N.min(hi - start);
+            tet_chunk::<L>(st, set, lambdas, k, start, count);
+            start += count;
+        }
+    }
+}
+
+/// One Gauss–Seidel sweep of tet-volume constraints `C = 6V − 6V0` in colour order
+/// (the maths is in the core crate's `constraints::tet_volume`). The scalar twin.
+pub fn project_tets(
+    st: &mut ProjectState<'_>,
+    set: &TetSet<'_>,
+    lambdas: &mut [f32],
+    k: &SubstepConstants,
+) {
+    project_tets_impl::<f32>(st, set, lambdas, k);
+}
+
+/// Eight-lane twin of [`project_tets`] (bit-identical).
+pub fn project_tets_x8(
+    st: &mut ProjectState<'_>,
+    set: &TetSet<'_>,
+    lambdas: &mut [f32],
+    k: &SubstepConstants,
+) {
+    project_tets_impl::<f32x8>(st, set, lambdas, k);
+}
+
+/// Strain limits in colour order, as the kernels read them.
+#[derive(Debug)]
+pub struct StrainSet<'a> {
+    /// First node of each edge.
+    pub a: &'a [u32],
+    /// Second node.
+    pub b: &'a [u32],
+    /// Rest length (m).
+    pub rest: &'a [f32],
+    /// Stretch limit `s⁺`.
+    pub max_stretch: &'a [f32],
+    /// Compression limit `s⁻`.
+    pub max_compression: &'a [f32],
+    /// Compliance α.
+    pub alpha: &'a [f32],
+    /// Damping β.
+    pub beta: &'a [f32],
+    /// Colour ranges.
+    pub colours: &'a [u32],
+    /// First colour whose constraints may share nodes (projected one at a time).
+    pub serial_from: usize,
+}
+
+#[inline(always)]
+fn strain_chunk<L: Lanes>(
+    st: &mut ProjectState<'_>,
+    set: &StrainSet<'_>,
+    lambdas: &mut [f32],
+    k: &SubstepConstants,
+    start: usize,
+    count: usize,
+) {
+    let s = |q| lane_index(start, count, q);
+    let x: &[f32] = st.x;
+    let xi = V3::<L>::gather(x, |q| set.a[s(q)] as usize);
+    let xj = V3::<L>::gather(x, |q| set.b[s(q)] as usize);
+    let d = xj.sub(xi);
+    let l = d.dot(d).sqrt();
+    let zero = L::splat(0.0);
+    let l0 = L::load(set.rest, start, count);
+    let one = L::splat(1.0);
+    let hi = (one + L::load(set.max_stretch, start, count)) * l0;
+    let lo = (one - L::load(set.max_compression, start, count)) * l0;
+    let lam = L::load(lambdas, start, count);
+    let upper = L::or(hi.lt(l), lam.lt(zero));
+    let lower = L::or(l.lt(lo), zero.lt(lam));
+    let active = L::and(L::splat(f32::MIN_POSITIVE).lt(l), L::or(upper, lower));
+    if !L::any(active) {
+        return;
+    }
+    let bound = L::select(upper, hi, lo);
+    let n = V3(d.0 / l, d.1 / l, d.2 / l);
+    let wi = L::from_fn(|q| st.w[set.a[s(q)] as usize]);
+    let wj = L::from_fn(|q| st.w[set.b[s(q)] as usize]);
+    let alpha = L::load(set.alpha, start, count);
+    let beta = L::load(set.beta, start, count);
+    let at = alpha * L::splat(k.inv_dt2);
+    let gamma = alpha * beta / L::splat(k.dt);
+    let damped = zero.lt(gamma);
+    let gdx = if L::any(damped) {
+        let pi = V3::<L>::gather(st.x_prev, |q| set.a[s(q)] as usize);
+        let pj = V3::<L>::gather(st.x_prev, |q| set.b[s(q)] as usize);
+        L::select(damped, n.dot(xj.sub(pj).sub(xi.sub(pi))), zero)
+    } else {
+        zero
+    };
+    let dl = xpbd_delta_lanes(l - bound, lam, wi + wj, at, gamma, gdx);
+    let sum = lam + dl;
+    let new_lam = L::select(upper, sum.min_(zero), sum.max_(zero));
+    let dl = new_lam - lam;
+    let xin = xi.sub(n.scale(wi * dl));
+    let xjn = xj.add(n.scale(wj * dl));
+    let nd = n.scale(dl);
+    let record = !st.imp.is_empty();
+    let act = L::select(active, one, zero).to_lanes();
+    let new_lam = new_lam.to_lanes();
+    let (xin, xjn, nd) = (xin.unpack(), xjn.unpack(), nd.unpack());
+    for q in 0..count {
+        if act[q] == 0.0 {
+            continue;
+        }
+        let (i, j) = (set.a[start + q] as usize, set.b[start + q] as usize);
+        lambdas[start + q] = new_lam[q];
+        if st.w[i] > 0.0 {
+            st.x[3 * i..3 * i + 3].copy_from_slice(&xin[q]);
+        }
+        if st.w[j] > 0.0 {
+            st.x[3 * j..3 * j + 3].copy_from_slice(&xjn[q]);
+        }
+        if record {
+            let d = nd[q];
+            for c in 0..3 {
+                st.imp[3 * i + c] -= d[c];
+                st.imp[3 * j + c] += d[c];
+            }
+        }
+    }
+}
+
+fn project_strain_limits_impl<L: Lanes>(
+    st: &mut ProjectState<'_>,
+    set: &StrainSet<'_>,
+    lambdas: &mut [f32],
+    k: &SubstepConstants,
+) {
+    for (ci, c) in set.colours.windows(2).enumerate() {
+        let (lo, hi) = (c[0] as usize, c[1] as usize);
+        if ci >= set.serial_from {
+            // The overflow colour may share nodes: one constraint at a time.
+            for start in lo..hi {
+                strain_chunk::<f32>(st, set, lambdas, k, start, 1);
+            }
+            continue;
+        }
+        let mut start = lo;
+        while start < hi {
+            let count = L::N.min(hi - start);
+            strain_chunk::<L>(st, set, lambdas, k, start, count);
+            start += count;
+        }
+    }
+}
+
+/// One Gauss–Seidel sweep of strain limits (unilateral bounds on edge length, the
+/// multiplier clamped to its sign; the maths is in the core crate's
+/// `constraints::strain_limit`) in colour order. The scalar twin.
+pub fn project_strain_limits(
+    st: &mut ProjectState<'_>,
+    set: &StrainSet<'_>,
+    lambdas: &mut [f32],
+    k: &SubstepConstants,
+) {
+    project_strain_limits_impl::<f32>(st, set, lambdas, k);
+}
+
+/// Eight-lane twin of [`project_strain_limits`] (bit-identical).
+pub fn project_strain_limits_x8(
+    st: &mut ProjectState<'_>,
+    set: &StrainSet<'_>,
+    lambdas: &mut [f32],
+    k: &SubstepConstants,
+) {
+    project_strain_limits_impl::<f32x8>(st, set, lambdas, k);
+}
+
+/// Greedy colouring of elements so that no two elements of a colour share a node.
+///
+/// `nodes(e)` lists element `e`'s nodes. Elements are taken in order and each gets
+/// the lowest colour none of its nodes has yet; past `max_colours` colours the rest
+/// go to one overflow colour, which [`Colouring::serial_from`] marks: its elements may
+/// share nodes and must be projected one at a time (the kernels' scalar twin).
+/// Returns the permutation (`order[k]` is the element placed at position `k`, sorted
+/// by colour, stable within a colour) and the colour ranges. Depends on nothing but
+/// the elements, so it is the same for any thread count and kernel width.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Colouring {
+    /// `order[k]`: the element at sorted position `k`.
+    pub order: Vec<u32>,
+    /// Colour ranges (`colours[c]..colours[c + 1]`), one more entry than colours.
+    pub colours: Vec<u32>,
+    /// Index of the first colour whose elements may share nodes (the overflow
+    /// colour), or `colours.len() - 1` when there is none.
+    pub serial_from: usize,
+}
+
+impl Colouring {
+    /// Colour `count` elements over `n` nodes (see the type's docs).
+    pub fn greedy<'a>(
+        n: usize,
+        count: usize,
+        nodes: impl Fn(usize) -> &'a [u32],
+        max_colours: usize,
+    ) -> Self {
+        let max_colours = max_colours.clamp(1, 64 * 8);
+        let words = max_colours.div_ceil(64);
+        let mut used = vec![0u64; n * words];
+        let mut colour = vec![0u32; count];
+        let mut n_colours = 0usize;
+        let mut overflow = false;
+        for (e, ce) in colour.iter_mut().enumerate() {
+            let ns = nodes(e);
+            let mut pick = None;
+            'search: for wd in 0..words {
+                let mut busy = 0u64;
+                for &i in ns {
+                    busy |= used[i as usize * words + wd];
+                }
+                let free = !busy;
+                if free != 0 {
+                    let c = wd * 64 + free.trailing_zeros() as usize;
+                    if c < max_colours {
+                        pick = Some(c);
+                    }
+                    break 'search;
+                }
+            }
+            match pick {
+                Some(c) => {
+                    for &i in ns {
+                        used[i as usize * words + c / 64] |= 1 << (c % 64);
+                    }
+                    *ce = c as u32;
+                    n_colours = n_colours.max(c + 1);
+                }
+                None => {
+                    *ce = max_colours as u32;
+                    overflow = true;
+                }
+            }
+        }
+        let total = if overflow { max_colours + 1 } else { n_colours };
+        let mut starts = vec![0u32; total + 1];
+        for &c in &colour {
+            starts[c as usize + 1] += 1;
+        }
+        // Drop empty colours below the overflow one (cannot happen for greedy, but keep
+        // the ranges well-formed).
+        for c in 0..total {
+            starts[c + 1] += starts[c];
+        }
+        let mut fill = starts.clone();
+        let mut order = vec![0u32; count];
+        for (e, &c) in colour.iter().enumerate() {
+            order[fill[c as usize] as usize] = e as u32;
+            fill[c as usize] += 1;
+        }
+        let serial_from = if overflow { total - 1 } else { total };
+        Self {
+            order,
+            colours: starts,
+            serial_from,
+        }
+    }
+}
