@@ -85,22 +85,54 @@ impl NodeAdjacency {
 pub fn gather_per_node(adj: &NodeAdjacency, per_spring: &[f32], base: &[f32], out: &mut [f32]) {
     for i in 0..adj.nodes() {
         let (lo, hi) = (adj.offsets[i] as usize, adj.offsets[i + 1] as usize);
-        let mut acc = if base.is_empty() {
+        let b = if base.is_empty() {
             [0.0f32; 3]
         } else {
             [base[3 * i], base[3 * i + 1], base[3 * i + 2]]
         };
-        for &e in &adj.entries[lo..hi] {
-            let s = (e & !SECOND_NODE) as usize;
-            // The second node's share is the negation: flip the sign bit, no branch.
-            let flip = e & SECOND_NODE;
-            let f = &per_spring[3 * s..3 * s + 3];
-            acc[0] += f32::from_bits(f[0].to_bits() ^ flip);
-            acc[1] += f32::from_bits(f[1].to_bits() ^ flip);
-            acc[2] += f32::from_bits(f[2].to_bits() ^ flip);
-        }
+        let acc = sum_shares(&adj.entries[lo..hi], per_spring, b);
         out[3 * i..3 * i + 3].copy_from_slice(&acc);
     }
+}
+
+/// `base + Σ ±per_spring[s]` over the adjacency `entries` of one node: the
+/// entries at even positions summed into one accumulator and those at odd positions
+/// into another (two dependency chains instead of one), then `base + (even + odd)`.
+/// A fixed order, so the same bits for any caller.
+#[inline]
+#[must_use]
+pub fn sum_shares(entries: &[u32], per_spring: &[f32], base: [f32; 3]) -> [f32; 3] {
+    let share = |e: u32| {
+        let s = (e & !SECOND_NODE) as usize;
+        // The second node's share is the negation: flip the sign bit, no branch.
+        let flip = e & SECOND_NODE;
+        let f = &per_spring[3 * s..3 * s + 3];
+        [
+            f32::from_bits(f[0].to_bits() ^ flip),
+            f32::from_bits(f[1].to_bits() ^ flip),
+            f32::from_bits(f[2].to_bits() ^ flip),
+        ]
+    };
+    let (mut even, mut odd) = ([0.0f32; 3], [0.0f32; 3]);
+    let mut pairs = entries.chunks_exact(2);
+    for p in &mut pairs {
+        let (a, b) = (share(p[0]), share(p[1]));
+        for c in 0..3 {
+            even[c] += a[c];
+            odd[c] += b[c];
+        }
+    }
+    if let [last] = pairs.remainder() {
+        let a = share(*last);
+        for c in 0..3 {
+            even[c] += a[c];
+        }
+    }
+    [
+        base[0] + (even[0] + odd[0]),
+        base[1] + (even[1] + odd[1]),
+        base[2] + (even[2] + odd[2]),
+    ]
 }
 
 /// The lane's element index: `start + k`, or `start` for a padding lane.
@@ -145,7 +177,7 @@ fn spring_chunk<L: Lanes>(
     let s = |k| lane_index(start, count, k);
     let xi = V3::<L>::gather(x, |k| p.a[s(k)] as usize);
     let xj = V3::<L>::gather(x, |k| p.b[s(k)] as usize);
-    let d = xj.sub(xi);
+    let d = xj.minus(xi);
     let l = d.dot(d).sqrt();
     let valid = L::splat(f32::MIN_POSITIVE).lt(l);
     let n = V3(d.0 / l, d.1 / l, d.2 / l);
@@ -154,7 +186,7 @@ fn spring_chunk<L: Lanes>(
     if dashpot {
         let vi = V3::<L>::gather(v, |k| p.a[s(k)] as usize);
         let vj = V3::<L>::gather(v, |k| p.b[s(k)] as usize);
-        f = f + L::load(p.b1, start, count) * vj.sub(vi).dot(n);
+        f = f + L::load(p.b1, start, count) * vj.minus(vi).dot(n);
     }
     let f = L::select(valid, f, L::splat(0.0));
     // A zero-length spring has n = NaN; its force is 0, not NaN · 0.
@@ -222,7 +254,7 @@ fn dashpot_setup_impl<L: Lanes>(
         let s = |k| lane_index(start, count, k);
         let xi = V3::<L>::gather(x, |k| p.a[s(k)] as usize);
         let xj = V3::<L>::gather(x, |k| p.b[s(k)] as usize);
-        let d = xj.sub(xi);
+        let d = xj.minus(xi);
         let l = d.dot(d).sqrt();
         let b1 = L::load(p.b1, start, count);
         let ok = L::and(zero.lt(b1), L::splat(f32::MIN_POSITIVE).lt(l));
@@ -283,7 +315,7 @@ fn dashpot_per_spring_impl<L: Lanes>(
             L::load(dirs, 2 * n + start, count),
         );
         let c = L::load(coef, start, count);
-        let q = -(c * uj.sub(ui).dot(dir));
+        let q = -(c * uj.minus(ui).dot(dir));
         store_packed(out, start, count, dir.scale(q));
         start += count;
     }
@@ -378,11 +410,11 @@ fn tet_chunk<L: Lanes>(
         V3::<L>::gather(x, |q| id(q, 2)),
         V3::<L>::gather(x, |q| id(q, 3)),
     ];
-    let (e1, e2, e3) = (p[1].sub(p[0]), p[2].sub(p[0]), p[3].sub(p[0]));
+    let (e1, e2, e3) = (p[1].minus(p[0]), p[2].minus(p[0]), p[3].minus(p[0]));
     let g1 = e2.cross(e3);
     let g2 = e3.cross(e1);
     let g3 = e1.cross(e2);
-    let g = [g1.add(g2).add(g3).neg(), g1, g2, g3];
+    let g = [g1.plus(g2).plus(g3).negated(), g1, g2, g3];
     let v6 = e1.dot(g1);
     let w = [
         L::from_fn(|q| st.w[id(q, 0)]),
@@ -404,7 +436,7 @@ fn tet_chunk<L: Lanes>(
         let mut s = zero;
         for (c, (gc, pc)) in g.iter().zip(&p).enumerate() {
             let xp = V3::<L>::gather(st.x_prev, |q| id(q, c));
-            s = s + gc.dot(pc.sub(xp));
+            s = s + gc.dot(pc.minus(xp));
         }
         L::select(damped, s, zero)
     } else {
@@ -415,10 +447,10 @@ fn tet_chunk<L: Lanes>(
     let dl = xpbd_delta_lanes(c, lam, wg2, at, gamma, gdx);
     let new_lam = lam + dl;
     let xn = [
-        p[0].add(g[0].scale(w[0] * dl)),
-        p[1].add(g[1].scale(w[1] * dl)),
-        p[2].add(g[2].scale(w[2] * dl)),
-        p[3].add(g[3].scale(w[3] * dl)),
+        p[0].plus(g[0].scale(w[0] * dl)),
+        p[1].plus(g[1].scale(w[1] * dl)),
+        p[2].plus(g[2].scale(w[2] * dl)),
+        p[3].plus(g[3].scale(w[3] * dl)),
     ];
     let record = !st.imp.is_empty();
     lambdas[start..start + count].copy_from_slice(&new_lam.to_lanes()[..count]);
@@ -537,7 +569,7 @@ fn strain_chunk<L: Lanes>(
     let x: &[f32] = st.x;
     let xi = V3::<L>::gather(x, |q| set.a[s(q)] as usize);
     let xj = V3::<L>::gather(x, |q| set.b[s(q)] as usize);
-    let d = xj.sub(xi);
+    let d = xj.minus(xi);
     let l = d.dot(d).sqrt();
     let zero = L::splat(0.0);
     let l0 = L::load(set.rest, start, count);
@@ -563,7 +595,7 @@ fn strain_chunk<L: Lanes>(
     let gdx = if L::any(damped) {
         let pi = V3::<L>::gather(st.x_prev, |q| set.a[s(q)] as usize);
         let pj = V3::<L>::gather(st.x_prev, |q| set.b[s(q)] as usize);
-        L::select(damped, n.dot(xj.sub(pj).sub(xi.sub(pi))), zero)
+        L::select(damped, n.dot(xj.minus(pj).minus(xi.minus(pi))), zero)
     } else {
         zero
     };
@@ -571,8 +603,8 @@ fn strain_chunk<L: Lanes>(
     let sum = lam + dl;
     let new_lam = L::select(upper, sum.min_(zero), sum.max_(zero));
     let dl = new_lam - lam;
-    let xin = xi.sub(n.scale(wi * dl));
-    let xjn = xj.add(n.scale(wj * dl));
+    let xin = xi.minus(n.scale(wi * dl));
+    let xjn = xj.plus(n.scale(wj * dl));
     let nd = n.scale(dl);
     let record = !st.imp.is_empty();
     let act = L::select(active, one, zero).to_lanes();
@@ -591,10 +623,9 @@ fn strain_chunk<L: Lanes>(
             st.x[3 * j..3 * j + 3].copy_from_slice(&xjn[q]);
         }
         if record {
-            let d = nd[q];
-            for c in 0..3 {
-                st.imp[3 * i + c] -= d[c];
-                st.imp[3 * j + c] += d[c];
+            for (c, dc) in nd[q].iter().enumerate() {
+                st.imp[3 * i + c] -= dc;
+                st.imp[3 * j + c] += dc;
             }
         }
     }

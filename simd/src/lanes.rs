@@ -250,13 +250,13 @@ impl<L: Lanes> V3<L> {
     /// `self + o`.
     #[inline(always)]
     #[must_use]
-    pub fn add(self, o: Self) -> Self {
+    pub fn plus(self, o: Self) -> Self {
         V3(self.0 + o.0, self.1 + o.1, self.2 + o.2)
     }
     /// `self − o`.
     #[inline(always)]
     #[must_use]
-    pub fn sub(self, o: Self) -> Self {
+    pub fn minus(self, o: Self) -> Self {
         V3(self.0 - o.0, self.1 - o.1, self.2 - o.2)
     }
     /// `self × s`.
@@ -268,7 +268,7 @@ impl<L: Lanes> V3<L> {
     /// `−self`.
     #[inline(always)]
     #[must_use]
-    pub fn neg(self) -> Self {
+    pub fn negated(self) -> Self {
         V3(-self.0, -self.1, -self.2)
     }
     /// Dot product, summed `x, y, z` left to right.

@@ -106,7 +106,7 @@ impl DashpotSplit {
 }
 
 /// Relative residual at which the solve stops.
-pub const TOLERANCE: f32 = 1e-5;
+pub const TOLERANCE: f32 = 1e-4;
 /// Most conjugate-gradient iterations per substep.
 pub const MAX_ITERATIONS: usize = 200;
 
@@ -158,17 +158,7 @@ fn per_spring(
 #[inline]
 fn node_sum(adj: &NodeAdjacency, per: &[f32], i: usize) -> [f32; 3] {
     let (lo, hi) = (adj.offsets[i] as usize, adj.offsets[i + 1] as usize);
-    let mut acc = [0.0f32; 3];
-    for &e in &adj.entries[lo..hi] {
-        let s = (e & !SECOND_NODE) as usize;
-        // The second node's share is the negation: flip the sign bit, no branch.
-        let flip = e & SECOND_NODE;
-        let f = &per[3 * s..3 * s + 3];
-        acc[0] += f32::from_bits(f[0].to_bits() ^ flip);
-        acc[1] += f32::from_bits(f[1].to_bits() ^ flip);
-        acc[2] += f32::from_bits(f[2].to_bits() ^ flip);
-    }
-    acc
+    viscera_simd::kernels::sum_shares(&adj.entries[lo..hi], per, [0.0; 3])
 }
 
 /// `z = B⁻¹ r` for a node's inverse block `b` (xx, yy, zz, xy, xz, yz).
