@@ -83,7 +83,28 @@ impl NodeAdjacency {
 /// node, `−` at the second), packed `x, y, z`; `base` empty means zero. Summed in
 /// adjacency order, the same for every kernel width and thread split.
 pub fn gather_per_node(adj: &NodeAdjacency, per_spring: &[f32], base: &[f32], out: &mut [f32]) {
-    for i in 0..adj.nodes() {
+    use rayon::prelude::*;
+    let n = adj.nodes();
+    if n >= PARALLEL_ARRAY {
+        out[..3 * n]
+            .par_chunks_mut(3 * PARALLEL_BLOCK)
+            .enumerate()
+            .for_each(|(b, o)| gather_range(adj, per_spring, base, b * PARALLEL_BLOCK, o));
+    } else {
+        gather_range(adj, per_spring, base, 0, &mut out[..3 * n]);
+    }
+}
+
+/// [`gather_per_node`] for the nodes `first..first + out.len() / 3`.
+fn gather_range(
+    adj: &NodeAdjacency,
+    per_spring: &[f32],
+    base: &[f32],
+    first: usize,
+    out: &mut [f32],
+) {
+    for (r, o) in out.chunks_exact_mut(3).enumerate() {
+        let i = first + r;
         let (lo, hi) = (adj.offsets[i] as usize, adj.offsets[i + 1] as usize);
         let b = if base.is_empty() {
             [0.0f32; 3]
@@ -91,7 +112,7 @@ pub fn gather_per_node(adj: &NodeAdjacency, per_spring: &[f32], base: &[f32], ou
             [base[3 * i], base[3 * i + 1], base[3 * i + 2]]
         };
         let acc = sum_shares(&adj.entries[lo..hi], per_spring, b);
-        out[3 * i..3 * i + 3].copy_from_slice(&acc);
+        o.copy_from_slice(&acc);
     }
 }
 
@@ -199,6 +220,26 @@ fn spring_chunk<L: Lanes>(
     store_packed(out, start, count, fv);
 }
 
+/// Springs (or nodes) per parallel task in the per-spring and per-node passes; arrays
+/// shorter than [`PARALLEL_ARRAY`] run on the calling thread. Results do not depend
+/// on either: every element is computed on its own.
+pub const PARALLEL_BLOCK: usize = 1024;
+/// Shortest array split across threads.
+pub const PARALLEL_ARRAY: usize = 8192;
+
+/// `p` restricted to springs `lo..hi`.
+fn sub_params<'a>(p: &SpringParams<'a>, lo: usize, hi: usize) -> SpringParams<'a> {
+    let cut = |v: &'a [f32]| if v.is_empty() { v } else { &v[lo..hi] };
+    SpringParams {
+        a: &p.a[lo..hi],
+        b: &p.b[lo..hi],
+        rest: cut(p.rest),
+        k1: cut(p.k1),
+        k2: cut(p.k2),
+        b1: cut(p.b1),
+    }
+}
+
 fn spring_forces_per_spring_impl<L: Lanes>(
     x: &[f32],
     v: &[f32],
@@ -206,7 +247,19 @@ fn spring_forces_per_spring_impl<L: Lanes>(
     dashpot: bool,
     out: &mut [f32],
 ) {
+    use rayon::prelude::*;
     let n = p.a.len();
+    if n >= PARALLEL_ARRAY {
+        out[..3 * n]
+            .par_chunks_mut(3 * PARALLEL_BLOCK)
+            .enumerate()
+            .for_each(|(b, o)| {
+                let lo = b * PARALLEL_BLOCK;
+                let sp = sub_params(p, lo, lo + o.len() / 3);
+                spring_forces_per_spring_impl::<L>(x, v, &sp, dashpot, o);
+            });
+        return;
+    }
     let mut start = 0;
     while start < n {
         let count = L::N.min(n - start);
@@ -302,10 +355,39 @@ fn dashpot_per_spring_impl<L: Lanes>(
     u: &[f32],
     out: &mut [f32],
 ) {
+    use rayon::prelude::*;
     let n = a.len();
-    let mut start = 0;
-    while start < n {
-        let count = L::N.min(n - start);
+    if n >= PARALLEL_ARRAY {
+        // dirs is stored by component: each block takes its share of all three.
+        out[..3 * n]
+            .par_chunks_mut(3 * PARALLEL_BLOCK)
+            .enumerate()
+            .for_each(|(blk, o)| {
+                let lo = blk * PARALLEL_BLOCK;
+                let hi = lo + o.len() / 3;
+                dashpot_block::<L>(a, b, dirs, coef, u, o, lo, hi);
+            });
+        return;
+    }
+    dashpot_block::<L>(a, b, dirs, coef, u, out, 0, n);
+}
+
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn dashpot_block<L: Lanes>(
+    a: &[u32],
+    b: &[u32],
+    dirs: &[f32],
+    coef: &[f32],
+    u: &[f32],
+    out: &mut [f32],
+    lo: usize,
+    hi: usize,
+) {
+    let n = a.len();
+    let mut start = lo;
+    while start < hi {
+        let count = L::N.min(hi - start);
         let s = |k| lane_index(start, count, k);
         let ui = V3::<L>::gather(u, |k| a[s(k)] as usize);
         let uj = V3::<L>::gather(u, |k| b[s(k)] as usize);
@@ -316,7 +398,7 @@ fn dashpot_per_spring_impl<L: Lanes>(
         );
         let c = L::load(coef, start, count);
         let q = -(c * uj.minus(ui).dot(dir));
-        store_packed(out, start, count, dir.scale(q));
+        store_packed(out, start - lo, count, dir.scale(q));
         start += count;
     }
 }
@@ -392,18 +474,31 @@ fn xpbd_delta_lanes<L: Lanes>(c: L, lambda: L, wgrad2: L, at: L, gamma: L, gdx: 
     )
 }
 
+/// A block of up to eight projected tets: the corners' new positions, the impulse
+/// increments `∇C Δλ` and the new multipliers, lane by lane, computed from the
+/// positions at the block's start and written back by [`tet_write`].
+#[derive(Clone, Copy, Debug, Default)]
+pub struct TetOut {
+    x: [[[f32; 3]; 8]; 4],
+    imp: [[[f32; 3]; 8]; 4],
+    lam: [f32; 8],
+}
+
 #[inline(always)]
-fn tet_chunk<L: Lanes>(
-    st: &mut ProjectState<'_>,
+#[allow(clippy::too_many_arguments)]
+fn tet_compute<L: Lanes>(
+    ro: &ReadState<'_>,
     set: &TetSet<'_>,
-    lambdas: &mut [f32],
+    lambdas: &[f32],
     k: &SubstepConstants,
     start: usize,
     count: usize,
+    out: &mut TetOut,
+    lane0: usize,
 ) {
     let t = |q| lane_index(start, count, q);
     let id = |q: usize, c: usize| set.tets[t(q)][c] as usize;
-    let x: &[f32] = st.x;
+    let x = ro.x;
     let p = [
         V3::<L>::gather(x, |q| id(q, 0)),
         V3::<L>::gather(x, |q| id(q, 1)),
@@ -417,10 +512,10 @@ fn tet_chunk<L: Lanes>(
     let g = [g1.plus(g2).plus(g3).negated(), g1, g2, g3];
     let v6 = e1.dot(g1);
     let w = [
-        L::from_fn(|q| st.w[id(q, 0)]),
-        L::from_fn(|q| st.w[id(q, 1)]),
-        L::from_fn(|q| st.w[id(q, 2)]),
-        L::from_fn(|q| st.w[id(q, 3)]),
+        L::from_fn(|q| ro.w[id(q, 0)]),
+        L::from_fn(|q| ro.w[id(q, 1)]),
+        L::from_fn(|q| ro.w[id(q, 2)]),
+        L::from_fn(|q| ro.w[id(q, 3)]),
     ];
     let wg2 = w[0] * g[0].dot(g[0])
         + w[1] * g[1].dot(g[1])
@@ -435,7 +530,7 @@ fn tet_chunk<L: Lanes>(
     let gdx = if L::any(damped) {
         let mut s = zero;
         for (c, (gc, pc)) in g.iter().zip(&p).enumerate() {
-            let xp = V3::<L>::gather(st.x_prev, |q| id(q, c));
+            let xp = V3::<L>::gather(ro.x_prev, |q| id(q, c));
             s = s + gc.dot(pc.minus(xp));
         }
         L::select(damped, s, zero)
@@ -445,41 +540,58 @@ fn tet_chunk<L: Lanes>(
     let lam = L::load(lambdas, start, count);
     let c = v6 - L::load(set.rest_6v, start, count);
     let dl = xpbd_delta_lanes(c, lam, wg2, at, gamma, gdx);
-    let new_lam = lam + dl;
-    let xn = [
-        p[0].plus(g[0].scale(w[0] * dl)),
-        p[1].plus(g[1].scale(w[1] * dl)),
-        p[2].plus(g[2].scale(w[2] * dl)),
-        p[3].plus(g[3].scale(w[3] * dl)),
-    ];
-    let record = !st.imp.is_empty();
-    lambdas[start..start + count].copy_from_slice(&new_lam.to_lanes()[..count]);
-    let xn = [
-        xn[0].unpack(),
-        xn[1].unpack(),
-        xn[2].unpack(),
-        xn[3].unpack(),
-    ];
-    for q in 0..count {
-        for (c, xc) in xn.iter().enumerate() {
-            let i = id(q, c);
-            if st.w[i] > 0.0 {
-                st.x[3 * i..3 * i + 3].copy_from_slice(&xc[q]);
-            }
+    let new_lam = (lam + dl).to_lanes();
+    out.lam[lane0..lane0 + count].copy_from_slice(&new_lam[..count]);
+    for c in 0..4 {
+        let xn = p[c].plus(g[c].scale(w[c] * dl)).unpack();
+        out.x[c][lane0..lane0 + count].copy_from_slice(&xn[..count]);
+        if ro.record {
+            let gi = g[c].scale(dl).unpack();
+            out.imp[c][lane0..lane0 + count].copy_from_slice(&gi[..count]);
         }
     }
-    if record {
-        let gi = [
-            g[0].scale(dl),
-            g[1].scale(dl),
-            g[2].scale(dl),
-            g[3].scale(dl),
-        ];
-        let gi = gi.map(|v| v.unpack());
-        for q in 0..count {
-            for (c, gc) in gi.iter().enumerate() {
-                let i = id(q, c);
-                let d = gc[q];
+}
+
+/// Compute the block of `count <= 8` tets at `start` with lanes of `L`.
+#[inline(always)]
+fn tet_block<L: Lanes>(
+    ro: &ReadState<'_>,
+    set: &TetSet<'_>,
+    lambdas: &[f32],
+    k: &SubstepConstants,
+    start: usize,
+    count: usize,
+    out: &mut TetOut,
+) {
+    let mut s = 0;
+    while s < count {
+        let n = L::N.min(count - s);
+        tet_compute::<L>(ro, set, lambdas, k, start + s, n, out, s);
+        s += n;
+    }
+}
+
+/// Write a computed block back: positions of movable corners, multipliers, impulses.
+#[inline(always)]
+fn tet_write(
+    out: &TetOut,
+    st: &mut ProjectState<'_>,
+    set: &TetSet<'_>,
+    lambdas: &mut [f32],
+    start: usize,
+    count: usize,
+) {
+    lambdas[start..start + count].copy_from_slice(&out.lam[..count]);
+    let record = !st.imp.is_empty();
+    for q in 0..count {
+        let tet = set.tets[start + q];
+        for (c, &i) in tet.iter().enumerate() {
+            let i = i as usize;
+            if st.w[i] > 0.0 {
+                st.x[3 * i..3 * i + 3].copy_from_slice(&out.x[c][q]);
+            }
+            if record {
+                let d = out.imp[c][q];
                 st.imp[3 * i] += d[0];
                 st.imp[3 * i + 1] += d[1];
                 st.imp[3 * i + 2] += d[2];
@@ -488,39 +600,100 @@ fn tet_chunk<L: Lanes>(
     }
 }
 
+/// Read-only view of a projection's state (what the compute phase may see).
+#[derive(Clone, Copy, Debug)]
+struct ReadState<'a> {
+    x: &'a [f32],
+    x_prev: &'a [f32],
+    w: &'a [f32],
+    record: bool,
+}
+
+/// Colours at least this long are computed block-parallel (rayon) before being
+/// written back in order; shorter ones block by block on the calling thread. Either
+/// way the result is the same bits: within a colour no two constraints share a node.
+pub const PARALLEL_COLOUR: usize = 2048;
+
 fn project_tets_impl<L: Lanes>(
     st: &mut ProjectState<'_>,
     set: &TetSet<'_>,
     lambdas: &mut [f32],
     k: &SubstepConstants,
+    scratch: &mut Vec<TetOut>,
 ) {
+    use rayon::prelude::*;
+    let record = !st.imp.is_empty();
     for (ci, c) in set.colours.windows(2).enumerate() {
         let (lo, hi) = (c[0] as usize, c[1] as usize);
+        let mut out = TetOut::default();
         if ci >= set.serial_from {
             // The overflow colour may share nodes: one constraint at a time.
             for start in lo..hi {
-                tet_chunk::<f32>(st, set, lambdas, k, start, 1);
+                let ro = ReadState {
+                    x: st.x,
+                    x_prev: st.x_prev,
+                    w: st.w,
+                    record,
+                };
+                tet_block::<f32>(&ro, set, lambdas, k, start, 1, &mut out);
+                tet_write(&out, st, set, lambdas, start, 1);
+            }
+            continue;
+        }
+        if hi - lo >= PARALLEL_COLOUR {
+            let blocks = (hi - lo).div_ceil(8);
+            if scratch.len() < blocks {
+                scratch.resize(blocks, TetOut::default());
+            }
+            let ro = ReadState {
+                x: st.x,
+                x_prev: st.x_prev,
+                w: st.w,
+                record,
+            };
+            let lam: &[f32] = lambdas;
+            scratch[..blocks]
+                .par_iter_mut()
+                .with_min_len(8)
+                .enumerate()
+                .for_each(|(b, out)| {
+                    let start = lo + 8 * b;
+                    tet_block::<L>(&ro, set, lam, k, start, 8.min(hi - start), out);
+                });
+            for (b, out) in scratch[..blocks].iter().enumerate() {
+                let start = lo + 8 * b;
+                tet_write(out, st, set, lambdas, start, 8.min(hi - start));
             }
             continue;
         }
         let mut start = lo;
         while start < hi {
-            let count = L::N.min(hi - start);
-            tet_chunk::<L>(st, set, lambdas, k, start, count);
+            let count = 8.min(hi - start);
+            let ro = ReadState {
+                x: st.x,
+                x_prev: st.x_prev,
+                w: st.w,
+                record,
+            };
+            tet_block::<L>(&ro, set, lambdas, k, start, count, &mut out);
+            tet_write(&out, st, set, lambdas, start, count);
             start += count;
         }
     }
 }
 
 /// One Gauss–Seidel sweep of tet-volume constraints `C = 6V − 6V0` in colour order
-/// (the maths is in the core crate's `constraints::tet_volume`). The scalar twin.
+/// (the maths is in the core crate's `constraints::tet_volume`). `scratch` holds the
+/// blocks of a colour computed in parallel (see [`PARALLEL_COLOUR`]); it grows once
+/// and is reused. The scalar twin.
 pub fn project_tets(
     st: &mut ProjectState<'_>,
     set: &TetSet<'_>,
     lambdas: &mut [f32],
     k: &SubstepConstants,
+    scratch: &mut Vec<TetOut>,
 ) {
-    project_tets_impl::<f32>(st, set, lambdas, k);
+    project_tets_impl::<f32>(st, set, lambdas, k, scratch);
 }
 
 /// Eight-lane twin of [`project_tets`] (bit-identical).
@@ -529,8 +702,9 @@ pub fn project_tets_x8(
     set: &TetSet<'_>,
     lambdas: &mut [f32],
     k: &SubstepConstants,
+    scratch: &mut Vec<TetOut>,
 ) {
-    project_tets_impl::<f32x8>(st, set, lambdas, k);
+    project_tets_impl::<f32x8>(st, set, lambdas, k, scratch);
 }
 
 /// Strain limits in colour order, as the kernels read them.
@@ -556,17 +730,31 @@ pub struct StrainSet<'a> {
     pub serial_from: usize,
 }
 
+/// A block of up to eight projected strain limits (see [`TetOut`]); `active` is 0
+/// for a lane whose edge is inside its band (nothing to write).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct StrainOut {
+    xi: [[f32; 3]; 8],
+    xj: [[f32; 3]; 8],
+    imp: [[f32; 3]; 8],
+    lam: [f32; 8],
+    active: [bool; 8],
+}
+
 #[inline(always)]
-fn strain_chunk<L: Lanes>(
-    st: &mut ProjectState<'_>,
+#[allow(clippy::too_many_arguments)]
+fn strain_compute<L: Lanes>(
+    ro: &ReadState<'_>,
     set: &StrainSet<'_>,
-    lambdas: &mut [f32],
+    lambdas: &[f32],
     k: &SubstepConstants,
     start: usize,
     count: usize,
+    out: &mut StrainOut,
+    lane0: usize,
 ) {
     let s = |q| lane_index(start, count, q);
-    let x: &[f32] = st.x;
+    let x = ro.x;
     let xi = V3::<L>::gather(x, |q| set.a[s(q)] as usize);
     let xj = V3::<L>::gather(x, |q| set.b[s(q)] as usize);
     let d = xj.minus(xi);
@@ -581,20 +769,21 @@ fn strain_chunk<L: Lanes>(
     let lower = L::or(l.lt(lo), zero.lt(lam));
     let active = L::and(L::splat(f32::MIN_POSITIVE).lt(l), L::or(upper, lower));
     if !L::any(active) {
+        out.active[lane0..lane0 + count].fill(false);
         return;
     }
     let bound = L::select(upper, hi, lo);
     let n = V3(d.0 / l, d.1 / l, d.2 / l);
-    let wi = L::from_fn(|q| st.w[set.a[s(q)] as usize]);
-    let wj = L::from_fn(|q| st.w[set.b[s(q)] as usize]);
+    let wi = L::from_fn(|q| ro.w[set.a[s(q)] as usize]);
+    let wj = L::from_fn(|q| ro.w[set.b[s(q)] as usize]);
     let alpha = L::load(set.alpha, start, count);
     let beta = L::load(set.beta, start, count);
     let at = alpha * L::splat(k.inv_dt2);
     let gamma = alpha * beta / L::splat(k.dt);
     let damped = zero.lt(gamma);
     let gdx = if L::any(damped) {
-        let pi = V3::<L>::gather(st.x_prev, |q| set.a[s(q)] as usize);
-        let pj = V3::<L>::gather(st.x_prev, |q| set.b[s(q)] as usize);
+        let pi = V3::<L>::gather(ro.x_prev, |q| set.a[s(q)] as usize);
+        let pj = V3::<L>::gather(ro.x_prev, |q| set.b[s(q)] as usize);
         L::select(damped, n.dot(xj.minus(pj).minus(xi.minus(pi))), zero)
     } else {
         zero
@@ -603,27 +792,60 @@ fn strain_chunk<L: Lanes>(
     let sum = lam + dl;
     let new_lam = L::select(upper, sum.min_(zero), sum.max_(zero));
     let dl = new_lam - lam;
-    let xin = xi.minus(n.scale(wi * dl));
-    let xjn = xj.plus(n.scale(wj * dl));
-    let nd = n.scale(dl);
-    let record = !st.imp.is_empty();
     let act = L::select(active, one, zero).to_lanes();
-    let new_lam = new_lam.to_lanes();
-    let (xin, xjn, nd) = (xin.unpack(), xjn.unpack(), nd.unpack());
+    for (o, &a) in out.active[lane0..lane0 + count].iter_mut().zip(&act) {
+        *o = a != 0.0;
+    }
+    out.lam[lane0..lane0 + count].copy_from_slice(&new_lam.to_lanes()[..count]);
+    out.xi[lane0..lane0 + count].copy_from_slice(&xi.minus(n.scale(wi * dl)).unpack()[..count]);
+    out.xj[lane0..lane0 + count].copy_from_slice(&xj.plus(n.scale(wj * dl)).unpack()[..count]);
+    if ro.record {
+        out.imp[lane0..lane0 + count].copy_from_slice(&n.scale(dl).unpack()[..count]);
+    }
+}
+
+#[inline(always)]
+fn strain_block<L: Lanes>(
+    ro: &ReadState<'_>,
+    set: &StrainSet<'_>,
+    lambdas: &[f32],
+    k: &SubstepConstants,
+    start: usize,
+    count: usize,
+    out: &mut StrainOut,
+) {
+    let mut s = 0;
+    while s < count {
+        let n = L::N.min(count - s);
+        strain_compute::<L>(ro, set, lambdas, k, start + s, n, out, s);
+        s += n;
+    }
+}
+
+#[inline(always)]
+fn strain_write(
+    out: &StrainOut,
+    st: &mut ProjectState<'_>,
+    set: &StrainSet<'_>,
+    lambdas: &mut [f32],
+    start: usize,
+    count: usize,
+) {
+    let record = !st.imp.is_empty();
     for q in 0..count {
-        if act[q] == 0.0 {
+        if !out.active[q] {
             continue;
         }
         let (i, j) = (set.a[start + q] as usize, set.b[start + q] as usize);
-        lambdas[start + q] = new_lam[q];
+        lambdas[start + q] = out.lam[q];
         if st.w[i] > 0.0 {
-            st.x[3 * i..3 * i + 3].copy_from_slice(&xin[q]);
+            st.x[3 * i..3 * i + 3].copy_from_slice(&out.xi[q]);
         }
         if st.w[j] > 0.0 {
-            st.x[3 * j..3 * j + 3].copy_from_slice(&xjn[q]);
+            st.x[3 * j..3 * j + 3].copy_from_slice(&out.xj[q]);
         }
         if record {
-            for (c, dc) in nd[q].iter().enumerate() {
+            for (c, dc) in out.imp[q].iter().enumerate() {
                 st.imp[3 * i + c] -= dc;
                 st.imp[3 * j + c] += dc;
             }
@@ -636,20 +858,64 @@ fn project_strain_limits_impl<L: Lanes>(
     set: &StrainSet<'_>,
     lambdas: &mut [f32],
     k: &SubstepConstants,
+    scratch: &mut Vec<StrainOut>,
 ) {
+    use rayon::prelude::*;
+    let record = !st.imp.is_empty();
     for (ci, c) in set.colours.windows(2).enumerate() {
         let (lo, hi) = (c[0] as usize, c[1] as usize);
+        let mut out = StrainOut::default();
         if ci >= set.serial_from {
             // The overflow colour may share nodes: one constraint at a time.
             for start in lo..hi {
-                strain_chunk::<f32>(st, set, lambdas, k, start, 1);
+                let ro = ReadState {
+                    x: st.x,
+                    x_prev: st.x_prev,
+                    w: st.w,
+                    record,
+                };
+                strain_block::<f32>(&ro, set, lambdas, k, start, 1, &mut out);
+                strain_write(&out, st, set, lambdas, start, 1);
+            }
+            continue;
+        }
+        if hi - lo >= PARALLEL_COLOUR {
+            let blocks = (hi - lo).div_ceil(8);
+            if scratch.len() < blocks {
+                scratch.resize(blocks, StrainOut::default());
+            }
+            let ro = ReadState {
+                x: st.x,
+                x_prev: st.x_prev,
+                w: st.w,
+                record,
+            };
+            let lam: &[f32] = lambdas;
+            scratch[..blocks]
+                .par_iter_mut()
+                .with_min_len(16)
+                .enumerate()
+                .for_each(|(b, out)| {
+                    let start = lo + 8 * b;
+                    strain_block::<L>(&ro, set, lam, k, start, 8.min(hi - start), out);
+                });
+            for (b, out) in scratch[..blocks].iter().enumerate() {
+                let start = lo + 8 * b;
+                strain_write(out, st, set, lambdas, start, 8.min(hi - start));
             }
             continue;
         }
         let mut start = lo;
         while start < hi {
-            let count = L::N.min(hi - start);
-            strain_chunk::<L>(st, set, lambdas, k, start, count);
+            let count = 8.min(hi - start);
+            let ro = ReadState {
+                x: st.x,
+                x_prev: st.x_prev,
+                w: st.w,
+                record,
+            };
+            strain_block::<L>(&ro, set, lambdas, k, start, count, &mut out);
+            strain_write(&out, st, set, lambdas, start, count);
             start += count;
         }
     }
@@ -657,14 +923,16 @@ fn project_strain_limits_impl<L: Lanes>(
 
 /// One Gauss–Seidel sweep of strain limits (unilateral bounds on edge length, the
 /// multiplier clamped to its sign; the maths is in the core crate's
-/// `constraints::strain_limit`) in colour order. The scalar twin.
+/// `constraints::strain_limit`) in colour order; `scratch` as for [`project_tets`].
+/// The scalar twin.
 pub fn project_strain_limits(
     st: &mut ProjectState<'_>,
     set: &StrainSet<'_>,
     lambdas: &mut [f32],
     k: &SubstepConstants,
+    scratch: &mut Vec<StrainOut>,
 ) {
-    project_strain_limits_impl::<f32>(st, set, lambdas, k);
+    project_strain_limits_impl::<f32>(st, set, lambdas, k, scratch);
 }
 
 /// Eight-lane twin of [`project_strain_limits`] (bit-identical).
@@ -673,8 +941,9 @@ pub fn project_strain_limits_x8(
     set: &StrainSet<'_>,
     lambdas: &mut [f32],
     k: &SubstepConstants,
+    scratch: &mut Vec<StrainOut>,
 ) {
-    project_strain_limits_impl::<f32x8>(st, set, lambdas, k);
+    project_strain_limits_impl::<f32x8>(st, set, lambdas, k, scratch);
 }
 
 /// Greedy colouring of elements so that no two elements of a colour share a node.

@@ -95,8 +95,8 @@ proptest! {
             let (mut xx, mut imp, mut lam) = (x.clone(), vec![0.0f32; if record { 48 } else { 0 }], vec![0.0f32; m]);
             for _ in 0..3 {
                 let mut st = k::ProjectState { x: &mut xx, x_prev: &xp, w: &w, imp: &mut imp };
-                if simd { k::project_tets_x8(&mut st, &set, &mut lam, &cst) }
-                else { k::project_tets(&mut st, &set, &mut lam, &cst) }
+                if simd { k::project_tets_x8(&mut st, &set, &mut lam, &cst, &mut Vec::new()) }
+                else { k::project_tets(&mut st, &set, &mut lam, &cst, &mut Vec::new()) }
             }
             (bits(&xx), bits(&imp), bits(&lam))
         };
@@ -118,8 +118,8 @@ proptest! {
             let (mut xx, mut imp, mut lam) = (x.clone(), vec![0.0f32; if record { 48 } else { 0 }], vec![0.0f32; m]);
             for _ in 0..3 {
                 let mut st = k::ProjectState { x: &mut xx, x_prev: &xp, w: &w, imp: &mut imp };
-                if simd { k::project_strain_limits_x8(&mut st, &set, &mut lam, &cst) }
-                else { k::project_strain_limits(&mut st, &set, &mut lam, &cst) }
+                if simd { k::project_strain_limits_x8(&mut st, &set, &mut lam, &cst, &mut Vec::new()) }
+                else { k::project_strain_limits(&mut st, &set, &mut lam, &cst, &mut Vec::new()) }
             }
             (bits(&xx), bits(&imp), bits(&lam))
         };
@@ -209,5 +209,60 @@ fn scenes_bit_identical_for_scalar_and_simd() {
             p.to_array().map(f32::to_bits),
             q.to_array().map(f32::to_bits)
         );
+    }
+}
+
+/// A box large enough that every parallel path runs (colours of more than
+/// `PARALLEL_COLOUR` constraints, more than `PARALLEL_ARRAY` springs and nodes), stepped
+/// in a one-thread and a two-thread pool and with either kernel set: all four runs
+/// bit-identical.
+#[test]
+fn bit_identical_for_one_and_two_threads() {
+    use viscera::geometry::procedural::box_tets;
+    use viscera::{Material, SceneBuilder};
+    let run = |threads: usize, kernels: Kernels| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("pool");
+        pool.install(|| {
+            let mesh = box_tets(Vec3::ZERO, Vec3::new(0.3, 0.06, 0.06), [60, 12, 12]);
+            let mut scene = SceneBuilder::new();
+            let b = scene.solid("bar", &mesh, &Material::liver());
+            scene.pin_where(b, |p| p.x < 1e-6);
+            scene.settings(SolverSettings {
+                kernels,
+                substeps: 2,
+                iterations: 2,
+                ..SolverSettings::default()
+            });
+            let (mut world, _) = scene.build().expect("valid");
+            let sys = world.system();
+            assert!(sys.nodes.len() > k::kernels::PARALLEL_ARRAY);
+            let widest = sys
+                .tet_volumes
+                .colours
+                .windows(2)
+                .map(|w| w[1] - w[0])
+                .max()
+                .unwrap_or(0) as usize;
+            assert!(widest >= k::PARALLEL_COLOUR, "widest colour {widest}");
+            for _ in 0..3 {
+                world.step();
+            }
+            world.positions().to_vec()
+        })
+    };
+    let reference = run(1, Kernels::Scalar);
+    assert!(reference.iter().all(|p| p.is_finite()));
+    for (threads, kernels) in [(2, Kernels::Scalar), (1, Kernels::Simd), (2, Kernels::Simd)] {
+        let other = run(threads, kernels);
+        for (p, q) in reference.iter().zip(&other) {
+            assert_eq!(
+                p.to_array().map(f32::to_bits),
+                q.to_array().map(f32::to_bits),
+                "{threads} threads, {kernels:?}"
+            );
+        }
     }
 }

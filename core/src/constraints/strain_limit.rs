@@ -36,6 +36,8 @@ pub struct StrainLimits {
     pub lambdas: Vec<f32>,
     /// Colour ranges once coloured (empty before).
     pub colours: Vec<u32>,
+    /// Blocks of a colour computed in parallel (scratch).
+    pub scratch: Vec<viscera_simd::StrainOut>,
     /// First colour whose limits may share nodes (projected one at a time).
     pub serial_from: usize,
 }
@@ -142,10 +144,22 @@ impl StrainLimits {
         let k = ctx.constants();
         match kernels {
             crate::Kernels::Scalar => {
-                viscera_simd::project_strain_limits(&mut st, &set, &mut self.lambdas, &k);
+                viscera_simd::project_strain_limits(
+                    &mut st,
+                    &set,
+                    &mut self.lambdas,
+                    &k,
+                    &mut self.scratch,
+                );
             }
             crate::Kernels::Simd => {
-                viscera_simd::project_strain_limits_x8(&mut st, &set, &mut self.lambdas, &k);
+                viscera_simd::project_strain_limits_x8(
+                    &mut st,
+                    &set,
+                    &mut self.lambdas,
+                    &k,
+                    &mut self.scratch,
+                );
             }
         }
     }

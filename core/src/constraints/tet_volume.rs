@@ -32,6 +32,8 @@ pub struct TetVolumes {
     pub lambdas: Vec<f32>,
     /// Colour ranges once coloured (empty before).
     pub colours: Vec<u32>,
+    /// Blocks of a colour computed in parallel (scratch).
+    pub scratch: Vec<viscera_simd::TetOut>,
     /// First colour whose tets may share nodes (projected one at a time).
     pub serial_from: usize,
 }
@@ -126,11 +128,15 @@ impl TetVolumes {
         let k = ctx.constants();
         match kernels {
             crate::Kernels::Scalar => {
-                viscera_simd::project_tets(&mut st, &set, &mut self.lambdas, &k)
+                viscera_simd::project_tets(&mut st, &set, &mut self.lambdas, &k, &mut self.scratch)
             }
-            crate::Kernels::Simd => {
-                viscera_simd::project_tets_x8(&mut st, &set, &mut self.lambdas, &k)
-            }
+            crate::Kernels::Simd => viscera_simd::project_tets_x8(
+                &mut st,
+                &set,
+                &mut self.lambdas,
+                &k,
+                &mut self.scratch,
+            ),
         }
     }
 

@@ -122,9 +122,16 @@ pub struct DashpotScratch {
     dirs: Vec<f32>,
     coef: Vec<f32>,
     per_spring: Vec<f32>,
+    /// Partial sums, one per block of nodes.
+    partials: Vec<[f64; 3]>,
     /// Iterations used by the last solve.
     pub last_iterations: usize,
 }
+
+/// Nodes per block of the solve's node loops. Every dot product is summed per block
+/// and the block sums added in block order, whether the blocks run on one thread or
+/// many, so the result does not depend on the thread count.
+pub const NODE_BLOCK: usize = viscera_simd::kernels::PARALLEL_BLOCK;
 
 impl DashpotScratch {
     /// Size the buffers for `n` nodes and `springs` springs.
@@ -136,6 +143,8 @@ impl DashpotScratch {
         self.dirs.resize(3 * springs, 0.0);
         self.coef.resize(springs, 0.0);
         self.per_spring.resize(3 * springs, 0.0);
+        self.partials
+            .resize(n.div_ceil(NODE_BLOCK).max(1), [0.0; 3]);
     }
 }
 
@@ -171,6 +180,91 @@ fn block_apply(b: &[f32], r: &[f32]) -> [f32; 3] {
     ]
 }
 
+/// One block of nodes' slices of the solve's per-node arrays.
+struct Block<'a> {
+    first: usize,
+    v: &'a mut [f32],
+    r: &'a mut [f32],
+    z: &'a mut [f32],
+    p: &'a mut [f32],
+    ap: &'a mut [f32],
+    inv: &'a mut [f32],
+}
+
+/// The per-node arrays of a solve, walked block by block.
+struct NodeArrays<'a> {
+    v: &'a mut [f32],
+    r: &'a mut [f32],
+    z: &'a mut [f32],
+    p: &'a mut [f32],
+    ap: &'a mut [f32],
+    inv: &'a mut [f32],
+    partials: &'a mut [[f64; 3]],
+    parallel: bool,
+}
+
+impl NodeArrays<'_> {
+    /// Run `f` on every block (in parallel when the arrays are long) and return the
+    /// sum, in block order, of the three partial sums it returns.
+    fn blocks(&mut self, f: impl Fn(Block<'_>) -> [f64; 3] + Sync + Send) -> [f64; 3] {
+        let b3 = 3 * NODE_BLOCK;
+        if self.parallel {
+            use rayon::prelude::*;
+            self.v
+                .par_chunks_mut(b3)
+                .zip(self.r.par_chunks_mut(b3))
+                .zip(self.z.par_chunks_mut(b3))
+                .zip(self.p.par_chunks_mut(b3))
+                .zip(self.ap.par_chunks_mut(b3))
+                .zip(self.inv.par_chunks_mut(2 * b3))
+                .zip(self.partials.par_iter_mut())
+                .enumerate()
+                .for_each(|(k, ((((((v, r), z), p), ap), inv), out))| {
+                    let first = k * NODE_BLOCK;
+                    *out = f(Block {
+                        first,
+                        v,
+                        r,
+                        z,
+                        p,
+                        ap,
+                        inv,
+                    });
+                });
+        } else {
+            let it = self
+                .v
+                .chunks_mut(b3)
+                .zip(self.r.chunks_mut(b3))
+                .zip(self.z.chunks_mut(b3))
+                .zip(self.p.chunks_mut(b3))
+                .zip(self.ap.chunks_mut(b3))
+                .zip(self.inv.chunks_mut(2 * b3))
+                .zip(self.partials.iter_mut())
+                .enumerate();
+            for (k, ((((((v, r), z), p), ap), inv), out)) in it {
+                let first = k * NODE_BLOCK;
+                *out = f(Block {
+                    first,
+                    v,
+                    r,
+                    z,
+                    p,
+                    ap,
+                    inv,
+                });
+            }
+        }
+        let mut total = [0.0_f64; 3];
+        for part in self.partials.iter() {
+            for c in 0..3 {
+                total[c] += part[c];
+            }
+        }
+        total
+    }
+}
+
 /// Solve the dashpot step in place on the packed velocities `v`.
 ///
 /// `adj` is the node adjacency of the springs in `springs`. Conjugate gradients on
@@ -178,7 +272,9 @@ fn block_apply(b: &[f32], r: &[f32]) -> [f32; 3] {
 /// node's 3×3 diagonal block `m I + Σ c n nᵀ` (block Jacobi), started from `u = vⁿ`,
 /// stopped when the residual falls below [`TOLERANCE`] times the larger of `|M vⁿ|`
 /// and the starting residual. The spring parts of the operator run in the chosen
-/// kernels; the node loops are shared, so both kernels give the same bits.
+/// kernels; the node loops are shared, so both kernels give the same bits. Scenes
+/// with many nodes run the node loops block-parallel on the current rayon pool,
+/// with the same result.
 #[allow(clippy::too_many_arguments)]
 pub fn solve(
     x: &[f32],
@@ -194,117 +290,142 @@ pub fn solve(
     let n = w.len();
     match kernels {
         crate::Kernels::Scalar => {
-            viscera_simd::dashpot_setup_lanes(x, springs, dt, &mut s.dirs, &mut s.coef)
+            viscera_simd::dashpot_setup_lanes(x, springs, dt, &mut s.dirs, &mut s.coef);
         }
         crate::Kernels::Simd => {
-            viscera_simd::dashpot_setup_x8(x, springs, dt, &mut s.dirs, &mut s.coef)
+            viscera_simd::dashpot_setup_x8(x, springs, dt, &mut s.dirs, &mut s.coef);
         }
     }
     let m_springs = springs.a.len();
+    let blocks = n.div_ceil(NODE_BLOCK).max(1);
+    let mut arr = NodeArrays {
+        v: &mut v[..3 * n],
+        r: &mut s.r[..3 * n],
+        z: &mut s.z[..3 * n],
+        p: &mut s.p[..3 * n],
+        ap: &mut s.ap[..3 * n],
+        inv: &mut s.inv_block[..6 * n],
+        partials: &mut s.partials[..blocks],
+        parallel: n >= viscera_simd::kernels::PARALLEL_ARRAY,
+    };
+    let (dirs, coef) = (&s.dirs, &s.coef);
     // Inverse diagonal blocks (0 on fixed nodes, which keeps r, z and p 0 there).
-    for i in 0..n {
-        let b = &mut s.inv_block[6 * i..6 * i + 6];
-        if w[i] <= 0.0 {
-            b.fill(0.0);
-            continue;
+    arr.blocks(|b| {
+        for (r, bi) in b.inv.chunks_exact_mut(6).enumerate() {
+            let i = b.first + r;
+            if w[i] <= 0.0 {
+                bi.fill(0.0);
+                continue;
+            }
+            let m = masses[i];
+            let (mut xx, mut yy, mut zz, mut xy, mut xz, mut yz) = (m, m, m, 0.0, 0.0, 0.0);
+            let (lo, hi) = (adj.offsets[i] as usize, adj.offsets[i + 1] as usize);
+            for &e in &adj.entries[lo..hi] {
+                let sp = (e & !SECOND_NODE) as usize;
+                let c = coef[sp];
+                let d = [dirs[sp], dirs[m_springs + sp], dirs[2 * m_springs + sp]];
+                xx += c * d[0] * d[0];
+                yy += c * d[1] * d[1];
+                zz += c * d[2] * d[2];
+                xy += c * d[0] * d[1];
+                xz += c * d[0] * d[2];
+                yz += c * d[1] * d[2];
+            }
+            // Symmetric positive definite: invert by cofactors.
+            let c00 = yy * zz - yz * yz;
+            let c01 = xz * yz - xy * zz;
+            let c02 = xy * yz - xz * yy;
+            let det = xx * c00 + xy * c01 + xz * c02;
+            let inv = 1.0 / det;
+            bi[0] = c00 * inv;
+            bi[1] = (xx * zz - xz * xz) * inv;
+            bi[2] = (xx * yy - xy * xy) * inv;
+            bi[3] = c01 * inv;
+            bi[4] = c02 * inv;
+            bi[5] = (xy * xz - xx * yz) * inv;
         }
-        let m = masses[i];
-        let (mut xx, mut yy, mut zz, mut xy, mut xz, mut yz) = (m, m, m, 0.0, 0.0, 0.0);
-        let (lo, hi) = (adj.offsets[i] as usize, adj.offsets[i + 1] as usize);
-        for &e in &adj.entries[lo..hi] {
-            let sp = (e & !SECOND_NODE) as usize;
-            let c = s.coef[sp];
-            let d = [
-                s.dirs[sp],
-                s.dirs[m_springs + sp],
-                s.dirs[2 * m_springs + sp],
-            ];
-            xx += c * d[0] * d[0];
-            yy += c * d[1] * d[1];
-            zz += c * d[2] * d[2];
-            xy += c * d[0] * d[1];
-            xz += c * d[0] * d[2];
-            yz += c * d[1] * d[2];
-        }
-        // Symmetric positive definite: invert by cofactors.
-        let c00 = yy * zz - yz * yz;
-        let c01 = xz * yz - xy * zz;
-        let c02 = xy * yz - xz * yy;
-        let det = xx * c00 + xy * c01 + xz * c02;
-        let inv = 1.0 / det;
-        b[0] = c00 * inv;
-        b[1] = (xx * zz - xz * xz) * inv;
-        b[2] = (xx * yy - xy * xy) * inv;
-        b[3] = c01 * inv;
-        b[4] = c02 * inv;
-        b[5] = (xy * xz - xx * yz) * inv;
-    }
+        [0.0; 3]
+    });
     // u₀ = vⁿ; r₀ = M vⁿ − (M + D) u₀ − D v_fixed = −(D vⁿ) on dynamic rows.
-    per_spring(kernels, springs, &s.dirs, &s.coef, v, &mut s.per_spring);
-    let (mut mv2, mut rr, mut rz) = (0.0_f64, 0.0_f64, 0.0_f64);
-    for i in 0..n {
-        let k = 3 * i;
-        if w[i] <= 0.0 {
-            s.r[k..k + 3].fill(0.0);
-            s.z[k..k + 3].fill(0.0);
-            s.p[k..k + 3].fill(0.0);
-            continue;
+    per_spring(kernels, springs, dirs, coef, arr.v, &mut s.per_spring);
+    let per: &[f32] = &s.per_spring;
+    let [mv2, mut rr, mut rz] = arr.blocks(|b| {
+        let mut acc = [0.0_f64; 3];
+        for r in 0..b.v.len() / 3 {
+            let (i, k) = (b.first + r, 3 * r);
+            if w[i] <= 0.0 {
+                b.r[k..k + 3].fill(0.0);
+                b.z[k..k + 3].fill(0.0);
+                b.p[k..k + 3].fill(0.0);
+                continue;
+            }
+            let d = node_sum(adj, per, i);
+            let res = [-d[0], -d[1], -d[2]];
+            let z = block_apply(&b.inv[6 * r..6 * r + 6], &res);
+            b.r[k..k + 3].copy_from_slice(&res);
+            b.z[k..k + 3].copy_from_slice(&z);
+            b.p[k..k + 3].copy_from_slice(&z);
+            let m = masses[i];
+            let mv = [m * b.v[k], m * b.v[k + 1], m * b.v[k + 2]];
+            acc[0] += f64::from(mv[0] * mv[0] + mv[1] * mv[1] + mv[2] * mv[2]);
+            acc[1] += f64::from(res[0] * res[0] + res[1] * res[1] + res[2] * res[2]);
+            acc[2] += f64::from(res[0] * z[0] + res[1] * z[1] + res[2] * z[2]);
         }
-        let d = node_sum(adj, &s.per_spring, i);
-        let r = [-d[0], -d[1], -d[2]];
-        let z = block_apply(&s.inv_block[6 * i..6 * i + 6], &r);
-        s.r[k..k + 3].copy_from_slice(&r);
-        s.z[k..k + 3].copy_from_slice(&z);
-        s.p[k..k + 3].copy_from_slice(&z);
-        let m = masses[i];
-        let mv = [m * v[k], m * v[k + 1], m * v[k + 2]];
-        mv2 += f64::from(mv[0] * mv[0] + mv[1] * mv[1] + mv[2] * mv[2]);
-        rr += f64::from(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]);
-        rz += f64::from(r[0] * z[0] + r[1] * z[1] + r[2] * z[2]);
-    }
+        acc
+    });
     let scale2 = mv2.max(rr).max(f64::MIN_POSITIVE);
     let tol2 = f64::from(TOLERANCE) * f64::from(TOLERANCE) * scale2;
     let mut it = 0;
     while it < MAX_ITERATIONS && rr > tol2 {
-        per_spring(kernels, springs, &s.dirs, &s.coef, &s.p, &mut s.per_spring);
-        let mut pap = 0.0_f64;
-        for i in 0..n {
-            let k = 3 * i;
-            if w[i] <= 0.0 {
-                s.ap[k..k + 3].fill(0.0);
-                continue;
+        per_spring(kernels, springs, dirs, coef, arr.p, &mut s.per_spring);
+        let per: &[f32] = &s.per_spring;
+        let [pap, _, _] = arr.blocks(|b| {
+            let mut pap = 0.0_f64;
+            for r in 0..b.v.len() / 3 {
+                let (i, k) = (b.first + r, 3 * r);
+                if w[i] <= 0.0 {
+                    b.ap[k..k + 3].fill(0.0);
+                    continue;
+                }
+                let d = node_sum(adj, per, i);
+                let m = masses[i];
+                let p = &b.p[k..k + 3];
+                let ap = [m * p[0] + d[0], m * p[1] + d[1], m * p[2] + d[2]];
+                pap += f64::from(p[0] * ap[0] + p[1] * ap[1] + p[2] * ap[2]);
+                b.ap[k..k + 3].copy_from_slice(&ap);
             }
-            let d = node_sum(adj, &s.per_spring, i);
-            let m = masses[i];
-            let p = &s.p[k..k + 3];
-            let ap = [m * p[0] + d[0], m * p[1] + d[1], m * p[2] + d[2]];
-            pap += f64::from(p[0] * ap[0] + p[1] * ap[1] + p[2] * ap[2]);
-            s.ap[k..k + 3].copy_from_slice(&ap);
-        }
+            [pap, 0.0, 0.0]
+        });
         if pap <= 0.0 {
             break;
         }
         let alpha = (rz / pap) as f32;
-        let (mut rz_new, mut rr_new) = (0.0_f64, 0.0_f64);
-        for i in 0..n {
-            let k = 3 * i;
-            let mut r = [0.0f32; 3];
-            for c in 0..3 {
-                v[k + c] += alpha * s.p[k + c];
-                r[c] = s.r[k + c] - alpha * s.ap[k + c];
+        let [rz_new, rr_new, _] = arr.blocks(|b| {
+            let (mut rz, mut rr) = (0.0_f64, 0.0_f64);
+            for r in 0..b.v.len() / 3 {
+                let k = 3 * r;
+                let mut res = [0.0f32; 3];
+                for c in 0..3 {
+                    b.v[k + c] += alpha * b.p[k + c];
+                    res[c] = b.r[k + c] - alpha * b.ap[k + c];
+                }
+                let z = block_apply(&b.inv[6 * r..6 * r + 6], &res);
+                b.r[k..k + 3].copy_from_slice(&res);
+                b.z[k..k + 3].copy_from_slice(&z);
+                rz += f64::from(res[0] * z[0] + res[1] * z[1] + res[2] * z[2]);
+                rr += f64::from(res[0] * res[0] + res[1] * res[1] + res[2] * res[2]);
             }
-            let z = block_apply(&s.inv_block[6 * i..6 * i + 6], &r);
-            s.r[k..k + 3].copy_from_slice(&r);
-            s.z[k..k + 3].copy_from_slice(&z);
-            rz_new += f64::from(r[0] * z[0] + r[1] * z[1] + r[2] * z[2]);
-            rr_new += f64::from(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]);
-        }
+            [rz, rr, 0.0]
+        });
         let beta = (rz_new / rz.max(f64::MIN_POSITIVE)) as f32;
         rz = rz_new;
         rr = rr_new;
-        for k in 0..3 * n {
-            s.p[k] = s.z[k] + beta * s.p[k];
-        }
+        arr.blocks(|b| {
+            for (p, z) in b.p.iter_mut().zip(b.z.iter()) {
+                *p = *z + beta * *p;
+            }
+            [0.0; 3]
+        });
         it += 1;
     }
     s.last_iterations = it;
