@@ -127,6 +127,43 @@ proptest! {
     }
 
     #[test]
+    fn integration_kernels_bit_identical_to_reference(
+        v in positions(13), f in positions(13), x in positions(13), xp in positions(13),
+        w in prop::collection::vec(prop_oneof![Just(0.0f32), 1.0f32..1e5], 13),
+        b0 in prop::collection::vec(0.0f32..0.1, 13), dt in 1e-5f32..0.05,
+    ) {
+        let g = [0.3, -1.0, -9.81];
+        let n3 = 39;
+        let (mut keep, mut w3, mut g3) = (vec![0.0; n3], vec![0.0; n3], vec![0.0; n3]);
+        k::kernels::node_factors(&w, &b0, g, dt, &mut keep, &mut w3, &mut g3);
+        let mut reference = v.clone();
+        k::predict_velocities(&mut reference, &w, &b0, &f, g, dt);
+        let (mut a, mut b) = (v.clone(), v.clone());
+        k::kernels::predict_velocities_lanes(&mut a, &f, &keep, &w3, &g3, dt);
+        k::kernels::predict_velocities_x8(&mut b, &f, &keep, &w3, &g3, dt);
+        prop_assert_eq!(bits(&reference), bits(&a));
+        prop_assert_eq!(bits(&a), bits(&b));
+
+        let (mut xr, mut pr) = (x.clone(), vec![0.0; n3]);
+        k::predict_positions(&mut xr, &mut pr, &v, &w, dt);
+        let (mut xa, mut pa) = (x.clone(), vec![0.0; n3]);
+        let (mut xb, mut pb) = (x.clone(), vec![0.0; n3]);
+        k::kernels::predict_positions_lanes(&mut xa, &mut pa, &v, &w3, dt);
+        k::kernels::predict_positions_x8(&mut xb, &mut pb, &v, &w3, dt);
+        prop_assert_eq!(bits(&xr), bits(&xa));
+        prop_assert_eq!(bits(&xa), bits(&xb));
+        prop_assert_eq!(bits(&pr), bits(&pb));
+
+        let mut vr = v.clone();
+        k::update_velocities(&x, &xp, &f, &w, &mut vr, dt);
+        let (mut va, mut vb) = (v.clone(), v.clone());
+        k::kernels::update_velocities_lanes(&x, &xp, &f, &w3, &mut va, dt);
+        k::kernels::update_velocities_x8(&x, &xp, &f, &w3, &mut vb, dt);
+        prop_assert_eq!(bits(&vr), bits(&va));
+        prop_assert_eq!(bits(&va), bits(&vb));
+    }
+
+    #[test]
     fn colouring_separates_nodes(
         n in 4usize..40,
         raw in prop::collection::vec([0u32..1000, 0u32..1000, 0u32..1000, 0u32..1000], 1..200),

@@ -111,6 +111,23 @@ pub struct System {
     pub spring_adjacency: viscera_simd::NodeAdjacency,
     /// Per-spring results, packed `x, y, z` per spring (scratch).
     pub per_spring: Vec<f32>,
+    /// Per-component factors of the prediction (see [`viscera_simd::kernels::node_factors`]).
+    pub node_factors: NodeFactors,
+}
+
+/// The expanded per-component node factors of the prediction, made for one substep
+/// length and gravity (remade when either changes, and cleared when masses or
+/// dampings change).
+#[derive(Clone, Debug, Default)]
+pub struct NodeFactors {
+    /// The `(Δt, g)` they were made for.
+    pub made_for: Option<(f32, [f32; 3])>,
+    /// `1 / (1 + Δt w b0)` per component.
+    pub keep: Vec<f32>,
+    /// Inverse mass per component (0 for fixed nodes).
+    pub w3: Vec<f32>,
+    /// Gravity per component (0 for fixed nodes).
+    pub g3: Vec<f32>,
 }
 
 impl System {
@@ -130,6 +147,7 @@ impl System {
             contacts: !self.colliders.is_empty(),
         };
         let n = self.nodes.len();
+        self.node_factors.made_for = None;
         self.strain_limits.colour(n);
         self.tet_volumes.colour(n);
         self.spring_adjacency =
@@ -168,6 +186,23 @@ impl System {
                 .make(&self.springs.params(), w, dt, settings.dashpot);
         }
         let implicit = plan.dashpots && !self.dashpot_split.a.is_empty();
+        if self.node_factors.made_for != Some((dt, g)) {
+            let nf = &mut self.node_factors;
+            let n3 = 3 * self.nodes.len();
+            nf.keep.resize(n3, 0.0);
+            nf.w3.resize(n3, 0.0);
+            nf.g3.resize(n3, 0.0);
+            viscera_simd::kernels::node_factors(
+                &self.nodes.inv_masses,
+                &self.nodes.damping,
+                g,
+                dt,
+                &mut nf.keep,
+                &mut nf.w3,
+                &mut nf.g3,
+            );
+            nf.made_for = Some((dt, g));
+        }
         for s in 0..n_sub {
             {
                 let x = bytemuck::cast_slice::<Vec3, f32>(&self.nodes.positions);
@@ -227,21 +262,27 @@ impl System {
                     &mut self.dashpot,
                 );
             }
-            viscera_simd::predict_velocities(
-                bytemuck::cast_slice_mut(&mut nodes.velocities),
-                &nodes.inv_masses,
-                &nodes.damping,
-                bytemuck::cast_slice(&self.forces),
-                g,
-                dt,
-            );
-            viscera_simd::predict_positions(
-                bytemuck::cast_slice_mut(&mut nodes.positions),
-                bytemuck::cast_slice_mut(&mut nodes.prev_positions),
-                bytemuck::cast_slice(&nodes.velocities),
-                &nodes.inv_masses,
-                dt,
-            );
+            {
+                let nf = &self.node_factors;
+                let v = bytemuck::cast_slice_mut(&mut nodes.velocities);
+                let f = bytemuck::cast_slice(&self.forces);
+                let x = bytemuck::cast_slice_mut(&mut nodes.positions);
+                let xp = bytemuck::cast_slice_mut(&mut nodes.prev_positions);
+                match kernels {
+                    Kernels::Scalar => {
+                        viscera_simd::kernels::predict_velocities_lanes(
+                            v, f, &nf.keep, &nf.w3, &nf.g3, dt,
+                        );
+                        viscera_simd::kernels::predict_positions_lanes(x, xp, v, &nf.w3, dt);
+                    }
+                    Kernels::Simd => {
+                        viscera_simd::kernels::predict_velocities_x8(
+                            v, f, &nf.keep, &nf.w3, &nf.g3, dt,
+                        );
+                        viscera_simd::kernels::predict_positions_x8(x, xp, v, &nf.w3, dt);
+                    }
+                }
+            }
             if plan.kinematic {
                 let t = (s + 1) as f32 / n_sub as f32;
                 for (k, &i) in self.kinematic_nodes.iter().enumerate() {
@@ -299,14 +340,23 @@ impl System {
                     self.planes.project(x, w, &ctx, imp);
                 }
             }
-            viscera_simd::update_velocities(
-                bytemuck::cast_slice(&nodes.positions),
-                bytemuck::cast_slice(&nodes.prev_positions),
-                bytemuck::cast_slice(&self.predicted),
-                &nodes.inv_masses,
-                bytemuck::cast_slice_mut(&mut nodes.velocities),
-                dt,
-            );
+            {
+                let (x, xp, xpred) = (
+                    bytemuck::cast_slice(&nodes.positions),
+                    bytemuck::cast_slice(&nodes.prev_positions),
+                    bytemuck::cast_slice(&self.predicted),
+                );
+                let v = bytemuck::cast_slice_mut(&mut nodes.velocities);
+                let w3 = &self.node_factors.w3;
+                match kernels {
+                    Kernels::Scalar => {
+                        viscera_simd::kernels::update_velocities_lanes(x, xp, xpred, w3, v, dt);
+                    }
+                    Kernels::Simd => {
+                        viscera_simd::kernels::update_velocities_x8(x, xp, xpred, w3, v, dt);
+                    }
+                }
+            }
         }
         if plan.attachments {
             let a = &mut self.attachments;
