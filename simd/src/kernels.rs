@@ -953,7 +953,8 @@ pub fn project_strain_limits_x8(
 /// go to one overflow colour, which [`Colouring::serial_from`] marks: its elements may
 /// share nodes and must be projected one at a time (the kernels' scalar twin).
 /// Returns the permutation (`order[k]` is the element placed at position `k`, sorted
-/// by colour, stable within a colour) and the colour ranges. Depends on nothing but
+/// by colour and, within a colour, by lowest node index so that gathers walk memory
+/// forward) and the colour ranges. Depends on nothing but
 /// the elements, so it is the same for any thread count and kernel width.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct Colouring {
@@ -1027,7 +1028,15 @@ impl Colouring {
             order[fill[c as usize] as usize] = e as u32;
             fill[c as usize] += 1;
         }
-        let serial_from = if overflow { total - 1 } else { total };
+        // Within a colour, sort by lowest node so that neighbouring lanes and blocks
+        // gather from nearby memory (ties keep element order: deterministic). The
+        // overflow colour keeps element order (it is projected one at a time, in order).
+        let colour_count = if overflow { total - 1 } else { total };
+        for c in 0..colour_count {
+            let (lo, hi) = (starts[c] as usize, starts[c + 1] as usize);
+            order[lo..hi].sort_by_key(|&e| (nodes(e as usize).iter().min().copied(), e));
+        }
+        let serial_from = colour_count;
         Self {
             order,
             colours: starts,
