@@ -156,6 +156,15 @@ pub fn sum_shares(entries: &[u32], per_spring: &[f32], base: [f32; 3]) -> [f32; 
     ]
 }
 
+/// `dst[q] = src[q]` for `q < count`, element by element (a variable-length
+/// `copy_from_slice` of a few bytes would call `memcpy`).
+#[inline(always)]
+fn put<T: Copy>(dst: &mut [T], src: &[T], count: usize) {
+    for (d, s) in dst.iter_mut().zip(src).take(count) {
+        *d = *s;
+    }
+}
+
 /// The lane's element index: `start + k`, or `start` for a padding lane.
 #[inline(always)]
 fn lane_index(start: usize, count: usize, k: usize) -> usize {
@@ -315,10 +324,10 @@ fn dashpot_setup_impl<L: Lanes>(
         let u = d.scale(inv);
         let c = L::select(ok, L::splat(dt) * b1, zero);
         let (ux, uy, uz, cc) = (u.0.to_lanes(), u.1.to_lanes(), u.2.to_lanes(), c.to_lanes());
-        dirs[start..start + count].copy_from_slice(&ux[..count]);
-        dirs[n + start..n + start + count].copy_from_slice(&uy[..count]);
-        dirs[2 * n + start..2 * n + start + count].copy_from_slice(&uz[..count]);
-        coef[start..start + count].copy_from_slice(&cc[..count]);
+        put(&mut dirs[start..], &ux, count);
+        put(&mut dirs[n + start..], &uy, count);
+        put(&mut dirs[2 * n + start..], &uz, count);
+        put(&mut coef[start..], &cc, count);
         start += count;
     }
 }
@@ -541,13 +550,13 @@ fn tet_compute<L: Lanes>(
     let c = v6 - L::load(set.rest_6v, start, count);
     let dl = xpbd_delta_lanes(c, lam, wg2, at, gamma, gdx);
     let new_lam = (lam + dl).to_lanes();
-    out.lam[lane0..lane0 + count].copy_from_slice(&new_lam[..count]);
+    put(&mut out.lam[lane0..], &new_lam, count);
     for c in 0..4 {
         let xn = p[c].plus(g[c].scale(w[c] * dl)).unpack();
-        out.x[c][lane0..lane0 + count].copy_from_slice(&xn[..count]);
+        put(&mut out.x[c][lane0..], &xn, count);
         if ro.record {
             let gi = g[c].scale(dl).unpack();
-            out.imp[c][lane0..lane0 + count].copy_from_slice(&gi[..count]);
+            put(&mut out.imp[c][lane0..], &gi, count);
         }
     }
 }
@@ -581,7 +590,7 @@ fn tet_write(
     start: usize,
     count: usize,
 ) {
-    lambdas[start..start + count].copy_from_slice(&out.lam[..count]);
+    put(&mut lambdas[start..], &out.lam, count);
     let record = !st.imp.is_empty();
     for q in 0..count {
         let tet = set.tets[start + q];
@@ -796,11 +805,19 @@ fn strain_compute<L: Lanes>(
     for (o, &a) in out.active[lane0..lane0 + count].iter_mut().zip(&act) {
         *o = a != 0.0;
     }
-    out.lam[lane0..lane0 + count].copy_from_slice(&new_lam.to_lanes()[..count]);
-    out.xi[lane0..lane0 + count].copy_from_slice(&xi.minus(n.scale(wi * dl)).unpack()[..count]);
-    out.xj[lane0..lane0 + count].copy_from_slice(&xj.plus(n.scale(wj * dl)).unpack()[..count]);
+    put(&mut out.lam[lane0..], &new_lam.to_lanes(), count);
+    put(
+        &mut out.xi[lane0..],
+        &xi.minus(n.scale(wi * dl)).unpack(),
+        count,
+    );
+    put(
+        &mut out.xj[lane0..],
+        &xj.plus(n.scale(wj * dl)).unpack(),
+        count,
+    );
     if ro.record {
-        out.imp[lane0..lane0 + count].copy_from_slice(&n.scale(dl).unpack()[..count]);
+        put(&mut out.imp[lane0..], &n.scale(dl).unpack(), count);
     }
 }
 
@@ -1076,7 +1093,7 @@ pub fn node_factors(
 
 #[inline(always)]
 fn store<L: Lanes>(out: &mut [f32], start: usize, count: usize, v: L) {
-    out[start..start + count].copy_from_slice(&v.to_lanes()[..count]);
+    put(&mut out[start..], &v.to_lanes(), count);
 }
 
 fn predict_velocities_impl<L: Lanes>(

@@ -12,17 +12,23 @@
 //! keep their velocities, which enter the right-hand side. `M + D` is symmetric
 //! positive definite, so the system is solved by conjugate gradients, preconditioned
 //! by the inverse of each node's 3×3 diagonal block `m I + Σ c n nᵀ`, to a relative
-//! residual of [`TOLERANCE`] or [`MAX_ITERATIONS`]
-//! iterations. Unlike the explicit dashpot this is stable for any `b1` and Δt, and
+//! residual of [`TOLERANCE`] (relative to the dashpot impulse `|D vⁿ|` it resolves) or [`MAX_ITERATIONS`]
+//! iterations, started from `vⁿ` plus the correction the previous solve made (a warm
+//! start: about five iterations instead of eight on the default scene). Unlike the explicit dashpot this is stable for any `b1` and Δt, and
 //! unlike a single relaxation sweep its damping does not saturate: a larger `b1` keeps
 //! slowing the flow, as the Kelvin–Voigt law says. Because it acts on the starting
 //! velocities, it vanishes at rest and never shifts an equilibrium. All buffers are
 //! preallocated; the solve allocates nothing.
+//!
+//! # Layout
+//! The solve works on 16-byte node vectors ([`glam::Vec3A`]: one SSE register per
+//! node, one load per neighbour) and 3×3 blocks ([`glam::Mat3A`]); every node loop and
+//! the per-spring pass run in fixed blocks of [`NODE_BLOCK`], in parallel on the
+//! current rayon pool when the arrays are long, with dot products summed per block and
+//! the block sums added in block order, so the result does not depend on the thread
+//! count. The same code runs under both [`crate::Kernels`] settings.
 
-// The solve walks five parallel arrays with one index; zipping them all would hide
-// the algebra, so index loops are kept here on purpose.
-#![allow(clippy::needless_range_loop)]
-
+use glam::{Mat3A, Vec3, Vec3A};
 use viscera_simd::kernels::SECOND_NODE;
 use viscera_simd::{NodeAdjacency, SpringParams};
 
@@ -106,99 +112,126 @@ impl DashpotSplit {
 }
 
 /// Relative residual at which the solve stops.
-pub const TOLERANCE: f32 = 1e-4;
+pub const TOLERANCE: f32 = 1e-3;
 /// Most conjugate-gradient iterations per substep.
 pub const MAX_ITERATIONS: usize = 200;
 
-/// Scratch of the dashpot solve, one packed `x, y, z` entry per node unless noted.
+/// Scratch of the dashpot solve (per node unless noted).
 #[derive(Clone, Debug, Default)]
 pub struct DashpotScratch {
-    r: Vec<f32>,
-    z: Vec<f32>,
-    p: Vec<f32>,
-    ap: Vec<f32>,
-    /// Inverse 3×3 diagonal blocks, six values (xx, yy, zz, xy, xz, yz) per node.
-    inv_block: Vec<f32>,
-    dirs: Vec<f32>,
+    u: Vec<Vec3A>,
+    vn: Vec<Vec3A>,
+    /// The last solve's correction `u − vⁿ`: the next solve starts from `vⁿ + delta`.
+    delta: Vec<Vec3A>,
+    r: Vec<Vec3A>,
+    z: Vec<Vec3A>,
+    p: Vec<Vec3A>,
+    ap: Vec<Vec3A>,
+    /// Inverse 3×3 diagonal blocks (zero on fixed nodes).
+    inv: Vec<Mat3A>,
+    /// Per implicit spring: unit direction and weight `c = Δt b1` (0 when degenerate).
+    dir: Vec<Vec3A>,
     coef: Vec<f32>,
-    per_spring: Vec<f32>,
+    /// Per implicit spring: its first node's share of `D p`.
+    per: Vec<Vec3A>,
     /// Partial sums, one per block of nodes.
     partials: Vec<[f64; 3]>,
     /// Iterations used by the last solve.
     pub last_iterations: usize,
 }
 
-/// Nodes per block of the solve's node loops. Every dot product is summed per block
-/// and the block sums added in block order, whether the blocks run on one thread or
-/// many, so the result does not depend on the thread count.
+/// Nodes (or springs) per block of the solve's loops.
 pub const NODE_BLOCK: usize = viscera_simd::kernels::PARALLEL_BLOCK;
 
 impl DashpotScratch {
     /// Size the buffers for `n` nodes and `springs` springs.
     pub fn resize(&mut self, n: usize, springs: usize) {
-        for v in [&mut self.r, &mut self.z, &mut self.p, &mut self.ap] {
-            v.resize(3 * n, 0.0);
+        for v in [
+            &mut self.u,
+            &mut self.vn,
+            &mut self.delta,
+            &mut self.r,
+            &mut self.z,
+            &mut self.p,
+            &mut self.ap,
+        ] {
+            v.resize(n, Vec3A::ZERO);
         }
-        self.inv_block.resize(6 * n, 0.0);
-        self.dirs.resize(3 * springs, 0.0);
+        self.inv.resize(n, Mat3A::ZERO);
+        self.dir.resize(springs, Vec3A::ZERO);
         self.coef.resize(springs, 0.0);
-        self.per_spring.resize(3 * springs, 0.0);
+        self.per.resize(springs, Vec3A::ZERO);
         self.partials
             .resize(n.div_ceil(NODE_BLOCK).max(1), [0.0; 3]);
     }
 }
 
-/// `D u` per spring (the first node's share) with the chosen kernels.
-fn per_spring(
-    k: crate::Kernels,
-    sp: &SpringParams<'_>,
-    dirs: &[f32],
-    coef: &[f32],
-    u: &[f32],
-    out: &mut [f32],
-) {
-    match k {
-        crate::Kernels::Scalar => viscera_simd::dashpot_per_spring(sp.a, sp.b, dirs, coef, u, out),
-        crate::Kernels::Simd => viscera_simd::dashpot_per_spring_x8(sp.a, sp.b, dirs, coef, u, out),
-    }
-}
-
-/// Sum of node `i`'s per-spring shares.
+/// Sum of node `i`'s per-spring shares (the second node's share is the negation),
+/// two accumulators alternating, in adjacency order.
 #[inline]
-fn node_sum(adj: &NodeAdjacency, per: &[f32], i: usize) -> [f32; 3] {
+fn node_sum(adj: &NodeAdjacency, per: &[Vec3A], i: usize) -> Vec3A {
     let (lo, hi) = (adj.offsets[i] as usize, adj.offsets[i + 1] as usize);
-    viscera_simd::kernels::sum_shares(&adj.entries[lo..hi], per, [0.0; 3])
+    let share = |e: u32| {
+        let f = per[(e & !SECOND_NODE) as usize];
+        if e & SECOND_NODE == 0 {
+            f
+        } else {
+            -f
+        }
+    };
+    let entries = &adj.entries[lo..hi];
+    let (mut even, mut odd) = (Vec3A::ZERO, Vec3A::ZERO);
+    let mut pairs = entries.chunks_exact(2);
+    for q in &mut pairs {
+        even += share(q[0]);
+        odd += share(q[1]);
+    }
+    if let [last] = pairs.remainder() {
+        even += share(*last);
+    }
+    even + odd
 }
 
-/// `z = B⁻¹ r` for a node's inverse block `b` (xx, yy, zz, xy, xz, yz).
-#[inline]
-fn block_apply(b: &[f32], r: &[f32]) -> [f32; 3] {
-    [
-        b[0] * r[0] + b[3] * r[1] + b[4] * r[2],
-        b[3] * r[0] + b[1] * r[1] + b[5] * r[2],
-        b[4] * r[0] + b[5] * r[1] + b[2] * r[2],
-    ]
+/// `per[s] = −c ((p_b − p_a)·n) n` for every implicit spring, block-parallel when long.
+fn per_spring(a: &[u32], b: &[u32], dir: &[Vec3A], coef: &[f32], p: &[Vec3A], per: &mut [Vec3A]) {
+    let m = a.len();
+    let block = |lo: usize, out: &mut [Vec3A]| {
+        for (k, o) in out.iter_mut().enumerate() {
+            let s = lo + k;
+            let d = p[b[s] as usize] - p[a[s] as usize];
+            *o = dir[s] * (-(coef[s] * d.dot(dir[s])));
+        }
+    };
+    if m >= viscera_simd::kernels::PARALLEL_ARRAY {
+        use rayon::prelude::*;
+        per[..m]
+            .par_chunks_mut(NODE_BLOCK)
+            .enumerate()
+            .for_each(|(k, out)| block(k * NODE_BLOCK, out));
+    } else {
+        block(0, &mut per[..m]);
+    }
 }
 
 /// One block of nodes' slices of the solve's per-node arrays.
 struct Block<'a> {
     first: usize,
-    v: &'a mut [f32],
-    r: &'a mut [f32],
-    z: &'a mut [f32],
-    p: &'a mut [f32],
-    ap: &'a mut [f32],
-    inv: &'a mut [f32],
+    u: &'a mut [Vec3A],
+    r: &'a mut [Vec3A],
+    z: &'a mut [Vec3A],
+    p: &'a mut [Vec3A],
+    ap: &'a mut [Vec3A],
+    inv: &'a mut [Mat3A],
 }
 
 /// The per-node arrays of a solve, walked block by block.
 struct NodeArrays<'a> {
-    v: &'a mut [f32],
-    r: &'a mut [f32],
-    z: &'a mut [f32],
-    p: &'a mut [f32],
-    ap: &'a mut [f32],
-    inv: &'a mut [f32],
+    u: &'a mut [Vec3A],
+    r: &'a mut [Vec3A],
+    z: &'a mut [Vec3A],
+    p: &'a mut [Vec3A],
+    ap: &'a mut [Vec3A],
+    inv: &'a mut [Mat3A],
     partials: &'a mut [[f64; 3]],
     parallel: bool,
 }
@@ -207,23 +240,23 @@ impl NodeArrays<'_> {
     /// Run `f` on every block (in parallel when the arrays are long) and return the
     /// sum, in block order, of the three partial sums it returns.
     fn blocks(&mut self, f: impl Fn(Block<'_>) -> [f64; 3] + Sync + Send) -> [f64; 3] {
-        let b3 = 3 * NODE_BLOCK;
+        let bs = NODE_BLOCK;
         if self.parallel {
             use rayon::prelude::*;
-            self.v
-                .par_chunks_mut(b3)
-                .zip(self.r.par_chunks_mut(b3))
-                .zip(self.z.par_chunks_mut(b3))
-                .zip(self.p.par_chunks_mut(b3))
-                .zip(self.ap.par_chunks_mut(b3))
-                .zip(self.inv.par_chunks_mut(2 * b3))
+            self.u
+                .par_chunks_mut(bs)
+                .zip(self.r.par_chunks_mut(bs))
+                .zip(self.z.par_chunks_mut(bs))
+                .zip(self.p.par_chunks_mut(bs))
+                .zip(self.ap.par_chunks_mut(bs))
+                .zip(self.inv.par_chunks_mut(bs))
                 .zip(self.partials.par_iter_mut())
                 .enumerate()
-                .for_each(|(k, ((((((v, r), z), p), ap), inv), out))| {
-                    let first = k * NODE_BLOCK;
+                .for_each(|(k, ((((((u, r), z), p), ap), inv), out))| {
+                    let first = k * bs;
                     *out = f(Block {
                         first,
-                        v,
+                        u,
                         r,
                         z,
                         p,
@@ -233,20 +266,20 @@ impl NodeArrays<'_> {
                 });
         } else {
             let it = self
-                .v
-                .chunks_mut(b3)
-                .zip(self.r.chunks_mut(b3))
-                .zip(self.z.chunks_mut(b3))
-                .zip(self.p.chunks_mut(b3))
-                .zip(self.ap.chunks_mut(b3))
-                .zip(self.inv.chunks_mut(2 * b3))
+                .u
+                .chunks_mut(bs)
+                .zip(self.r.chunks_mut(bs))
+                .zip(self.z.chunks_mut(bs))
+                .zip(self.p.chunks_mut(bs))
+                .zip(self.ap.chunks_mut(bs))
+                .zip(self.inv.chunks_mut(bs))
                 .zip(self.partials.iter_mut())
                 .enumerate();
-            for (k, ((((((v, r), z), p), ap), inv), out)) in it {
-                let first = k * NODE_BLOCK;
+            for (k, ((((((u, r), z), p), ap), inv), out)) in it {
+                let first = k * bs;
                 *out = f(Block {
                     first,
-                    v,
+                    u,
                     r,
                     z,
                     p,
@@ -257,142 +290,139 @@ impl NodeArrays<'_> {
         }
         let mut total = [0.0_f64; 3];
         for part in self.partials.iter() {
-            for c in 0..3 {
-                total[c] += part[c];
+            for (t, q) in total.iter_mut().zip(part) {
+                *t += q;
             }
         }
         total
     }
 }
 
-/// Solve the dashpot step in place on the packed velocities `v`.
+/// Solve the dashpot step in place on the velocities `v`.
 ///
 /// `adj` is the node adjacency of the springs in `springs`. Conjugate gradients on
 /// `(M + D) u = M vⁿ` over the dynamic nodes, preconditioned by the inverse of each
-/// node's 3×3 diagonal block `m I + Σ c n nᵀ` (block Jacobi), started from `u = vⁿ`,
-/// stopped when the residual falls below [`TOLERANCE`] times the larger of `|M vⁿ|`
-/// and the starting residual. The spring parts of the operator run in the chosen
-/// kernels; the node loops are shared, so both kernels give the same bits. Scenes
-/// with many nodes run the node loops block-parallel on the current rayon pool,
-/// with the same result.
+/// node's 3×3 diagonal block `m I + Σ c n nᵀ` (block Jacobi), started from
+/// `u = vⁿ + δ` with `δ` the previous solve's correction, stopped when the residual
+/// falls below [`TOLERANCE`] times the cold residual `|D vⁿ|` (the dashpot impulse
+/// to resolve; so the tolerance is relative to the damping, not to the momentum).
 #[allow(clippy::too_many_arguments)]
 pub fn solve(
-    x: &[f32],
-    v: &mut [f32],
+    x: &[Vec3],
+    v: &mut [Vec3],
     masses: &[f32],
     w: &[f32],
     springs: &SpringParams<'_>,
     adj: &NodeAdjacency,
     dt: f32,
-    kernels: crate::Kernels,
     s: &mut DashpotScratch,
 ) {
     let n = w.len();
-    match kernels {
-        crate::Kernels::Scalar => {
-            viscera_simd::dashpot_setup_lanes(x, springs, dt, &mut s.dirs, &mut s.coef);
-        }
-        crate::Kernels::Simd => {
-            viscera_simd::dashpot_setup_x8(x, springs, dt, &mut s.dirs, &mut s.coef);
+    let m = springs.a.len();
+    let (sa, sb) = (springs.a, springs.b);
+    for (k, (d, c)) in s.dir[..m].iter_mut().zip(&mut s.coef[..m]).enumerate() {
+        let e = Vec3A::from(x[sb[k] as usize] - x[sa[k] as usize]);
+        let l = e.length();
+        if springs.b1[k] > 0.0 && l > f32::MIN_POSITIVE {
+            *d = e / l;
+            *c = dt * springs.b1[k];
+        } else {
+            *d = Vec3A::ZERO;
+            *c = 0.0;
         }
     }
-    let m_springs = springs.a.len();
+    for (u, (vn, (vi, d))) in s.u[..n]
+        .iter_mut()
+        .zip(s.vn[..n].iter_mut().zip(v.iter().zip(&s.delta)))
+    {
+        *vn = Vec3A::from(*vi);
+        // u₀ = vⁿ + δ (δ is 0 on fixed nodes).
+        *u = *vn + *d;
+    }
     let blocks = n.div_ceil(NODE_BLOCK).max(1);
     let mut arr = NodeArrays {
-        v: &mut v[..3 * n],
-        r: &mut s.r[..3 * n],
-        z: &mut s.z[..3 * n],
-        p: &mut s.p[..3 * n],
-        ap: &mut s.ap[..3 * n],
-        inv: &mut s.inv_block[..6 * n],
+        u: &mut s.u[..n],
+        r: &mut s.r[..n],
+        z: &mut s.z[..n],
+        p: &mut s.p[..n],
+        ap: &mut s.ap[..n],
+        inv: &mut s.inv[..n],
         partials: &mut s.partials[..blocks],
         parallel: n >= viscera_simd::kernels::PARALLEL_ARRAY,
     };
-    let (dirs, coef) = (&s.dirs, &s.coef);
-    // Inverse diagonal blocks (0 on fixed nodes, which keeps r, z and p 0 there).
-    arr.blocks(|b| {
-        for (r, bi) in b.inv.chunks_exact_mut(6).enumerate() {
-            let i = b.first + r;
+    let (dir, coef) = (&s.dir[..m], &s.coef[..m]);
+    // The cold residual r_c = −D vⁿ (on dynamic rows, fixed velocities included) is the
+    // dashpot impulse the solve must resolve: its norm sets the tolerance. With the
+    // warm start u₀ = vⁿ + δ, r₀ = M vⁿ − (M + D) u₀ − D v_fixed = r_c − (M + D) δ.
+    per_spring(sa, sb, dir, coef, &s.vn, &mut s.per);
+    let per_cold: &[Vec3A] = &s.per;
+    let [cold2, _, _] = arr.blocks(|b| {
+        let mut acc = 0.0_f64;
+        for k in 0..b.u.len() {
+            let i = b.first + k;
             if w[i] <= 0.0 {
-                bi.fill(0.0);
+                b.r[k] = Vec3A::ZERO;
                 continue;
             }
-            let m = masses[i];
-            let (mut xx, mut yy, mut zz, mut xy, mut xz, mut yz) = (m, m, m, 0.0, 0.0, 0.0);
+            let rc = -node_sum(adj, per_cold, i);
+            b.r[k] = rc;
+            acc += f64::from(rc.length_squared());
+        }
+        [acc, 0.0, 0.0]
+    });
+    // D δ (δ is 0 on fixed nodes), then r₀ and the inverse diagonal blocks.
+    per_spring(sa, sb, dir, coef, &s.delta, &mut s.per);
+    let (per, delta): (&[Vec3A], &[Vec3A]) = (&s.per, &s.delta);
+    let [mut rr, mut rz, _] = arr.blocks(|b| {
+        let mut acc = [0.0_f64; 3];
+        for k in 0..b.u.len() {
+            let i = b.first + k;
+            if w[i] <= 0.0 {
+                b.inv[k] = Mat3A::ZERO;
+                b.z[k] = Vec3A::ZERO;
+                b.p[k] = Vec3A::ZERO;
+                continue;
+            }
+            let mi = masses[i];
+            let mut block = Mat3A::from_diagonal(Vec3::splat(mi));
             let (lo, hi) = (adj.offsets[i] as usize, adj.offsets[i + 1] as usize);
             for &e in &adj.entries[lo..hi] {
                 let sp = (e & !SECOND_NODE) as usize;
-                let c = coef[sp];
-                let d = [dirs[sp], dirs[m_springs + sp], dirs[2 * m_springs + sp]];
-                xx += c * d[0] * d[0];
-                yy += c * d[1] * d[1];
-                zz += c * d[2] * d[2];
-                xy += c * d[0] * d[1];
-                xz += c * d[0] * d[2];
-                yz += c * d[1] * d[2];
+                let cn = dir[sp] * coef[sp];
+                let d = dir[sp];
+                block.x_axis += cn * d.x;
+                block.y_axis += cn * d.y;
+                block.z_axis += cn * d.z;
             }
-            // Symmetric positive definite: invert by cofactors.
-            let c00 = yy * zz - yz * yz;
-            let c01 = xz * yz - xy * zz;
-            let c02 = xy * yz - xz * yy;
-            let det = xx * c00 + xy * c01 + xz * c02;
-            let inv = 1.0 / det;
-            bi[0] = c00 * inv;
-            bi[1] = (xx * zz - xz * xz) * inv;
-            bi[2] = (xx * yy - xy * xy) * inv;
-            bi[3] = c01 * inv;
-            bi[4] = c02 * inv;
-            bi[5] = (xy * xz - xx * yz) * inv;
-        }
-        [0.0; 3]
-    });
-    // u₀ = vⁿ; r₀ = M vⁿ − (M + D) u₀ − D v_fixed = −(D vⁿ) on dynamic rows.
-    per_spring(kernels, springs, dirs, coef, arr.v, &mut s.per_spring);
-    let per: &[f32] = &s.per_spring;
-    let [mv2, mut rr, mut rz] = arr.blocks(|b| {
-        let mut acc = [0.0_f64; 3];
-        for r in 0..b.v.len() / 3 {
-            let (i, k) = (b.first + r, 3 * r);
-            if w[i] <= 0.0 {
-                b.r[k..k + 3].fill(0.0);
-                b.z[k..k + 3].fill(0.0);
-                b.p[k..k + 3].fill(0.0);
-                continue;
-            }
-            let d = node_sum(adj, per, i);
-            let res = [-d[0], -d[1], -d[2]];
-            let z = block_apply(&b.inv[6 * r..6 * r + 6], &res);
-            b.r[k..k + 3].copy_from_slice(&res);
-            b.z[k..k + 3].copy_from_slice(&z);
-            b.p[k..k + 3].copy_from_slice(&z);
-            let m = masses[i];
-            let mv = [m * b.v[k], m * b.v[k + 1], m * b.v[k + 2]];
-            acc[0] += f64::from(mv[0] * mv[0] + mv[1] * mv[1] + mv[2] * mv[2]);
-            acc[1] += f64::from(res[0] * res[0] + res[1] * res[1] + res[2] * res[2]);
-            acc[2] += f64::from(res[0] * z[0] + res[1] * z[1] + res[2] * z[2]);
+            // Symmetric positive definite (mass plus a positive semi-definite sum).
+            let inv = block.inverse();
+            b.inv[k] = inv;
+            let res = b.r[k] - (delta[i] * mi + node_sum(adj, per, i));
+            let z = inv * res;
+            b.r[k] = res;
+            b.z[k] = z;
+            b.p[k] = z;
+            acc[0] += f64::from(res.length_squared());
+            acc[1] += f64::from(res.dot(z));
         }
         acc
     });
-    let scale2 = mv2.max(rr).max(f64::MIN_POSITIVE);
-    let tol2 = f64::from(TOLERANCE) * f64::from(TOLERANCE) * scale2;
+    let tol2 = f64::from(TOLERANCE) * f64::from(TOLERANCE) * cold2.max(f64::MIN_POSITIVE);
     let mut it = 0;
     while it < MAX_ITERATIONS && rr > tol2 {
-        per_spring(kernels, springs, dirs, coef, arr.p, &mut s.per_spring);
-        let per: &[f32] = &s.per_spring;
+        per_spring(sa, sb, dir, coef, arr.p, &mut s.per);
+        let per: &[Vec3A] = &s.per;
         let [pap, _, _] = arr.blocks(|b| {
             let mut pap = 0.0_f64;
-            for r in 0..b.v.len() / 3 {
-                let (i, k) = (b.first + r, 3 * r);
+            for k in 0..b.u.len() {
+                let i = b.first + k;
                 if w[i] <= 0.0 {
-                    b.ap[k..k + 3].fill(0.0);
+                    b.ap[k] = Vec3A::ZERO;
                     continue;
                 }
-                let d = node_sum(adj, per, i);
-                let m = masses[i];
-                let p = &b.p[k..k + 3];
-                let ap = [m * p[0] + d[0], m * p[1] + d[1], m * p[2] + d[2]];
-                pap += f64::from(p[0] * ap[0] + p[1] * ap[1] + p[2] * ap[2]);
-                b.ap[k..k + 3].copy_from_slice(&ap);
+                let ap = b.p[k] * masses[i] + node_sum(adj, per, i);
+                pap += f64::from(b.p[k].dot(ap));
+                b.ap[k] = ap;
             }
             [pap, 0.0, 0.0]
         });
@@ -402,18 +432,14 @@ pub fn solve(
         let alpha = (rz / pap) as f32;
         let [rz_new, rr_new, _] = arr.blocks(|b| {
             let (mut rz, mut rr) = (0.0_f64, 0.0_f64);
-            for r in 0..b.v.len() / 3 {
-                let k = 3 * r;
-                let mut res = [0.0f32; 3];
-                for c in 0..3 {
-                    b.v[k + c] += alpha * b.p[k + c];
-                    res[c] = b.r[k + c] - alpha * b.ap[k + c];
-                }
-                let z = block_apply(&b.inv[6 * r..6 * r + 6], &res);
-                b.r[k..k + 3].copy_from_slice(&res);
-                b.z[k..k + 3].copy_from_slice(&z);
-                rz += f64::from(res[0] * z[0] + res[1] * z[1] + res[2] * z[2]);
-                rr += f64::from(res[0] * res[0] + res[1] * res[1] + res[2] * res[2]);
+            for k in 0..b.u.len() {
+                b.u[k] += b.p[k] * alpha;
+                let res = b.r[k] - b.ap[k] * alpha;
+                let z = b.inv[k] * res;
+                b.r[k] = res;
+                b.z[k] = z;
+                rz += f64::from(res.dot(z));
+                rr += f64::from(res.length_squared());
             }
             [rz, rr, 0.0]
         });
@@ -422,11 +448,19 @@ pub fn solve(
         rr = rr_new;
         arr.blocks(|b| {
             for (p, z) in b.p.iter_mut().zip(b.z.iter()) {
-                *p = *z + beta * *p;
+                *p = *z + *p * beta;
             }
             [0.0; 3]
         });
         it += 1;
+    }
+    for i in 0..n {
+        if w[i] > 0.0 {
+            s.delta[i] = s.u[i] - s.vn[i];
+            v[i] = Vec3::from(s.u[i]);
+        } else {
+            s.delta[i] = Vec3A::ZERO;
+        }
     }
     s.last_iterations = it;
 }

@@ -251,14 +251,13 @@ impl System {
             let nodes = &mut self.nodes;
             if implicit {
                 super::dashpot::solve(
-                    bytemuck::cast_slice(&nodes.positions),
-                    bytemuck::cast_slice_mut(&mut nodes.velocities),
+                    &nodes.positions,
+                    &mut nodes.velocities,
                     &nodes.masses,
                     &nodes.inv_masses,
                     &self.dashpot_split.implicit_params(),
                     &self.dashpot_split.adjacency,
                     dt,
-                    kernels,
                     &mut self.dashpot,
                 );
             }
