@@ -1,7 +1,7 @@
-//! The `viscera` command: run the embedded default scene, or reproduce the seed
-//! paper's experiments.
+//! The `viscera` command: run the embedded default scene (or another embedded scene),
+//! step many scenes as a batch, or reproduce the seed paper's experiments.
 
-use clap::{Parser, Subcommand};
+use clap::{Args, Parser, Subcommand, ValueEnum};
 use serde_json::{json, Map, Value};
 use std::io::Write;
 use std::path::Path;
@@ -9,7 +9,10 @@ use std::process::ExitCode;
 use std::time::Instant;
 use viscera::experiments::{self, Experiment, Param};
 use viscera::output::{self, render};
-use viscera::scenes::{DefaultScene, PHASES};
+use viscera::scenes::{
+    build_scene, DefaultScene, Phase, Scene, SceneName, GALLBLADDER_NODES, LIVER_NODES, PHASES,
+};
+use viscera::{batch as vbatch, Kernels, World};
 
 /// Real-time soft-tissue deformation: viscoelastic mass-spring-dampers inside XPBD.
 #[derive(Parser)]
@@ -19,34 +22,113 @@ struct Cli {
     command: Command,
 }
 
+/// Which kernels the step uses.
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum KernelsArg {
+    /// One element at a time (the reference).
+    Scalar,
+    /// Eight elements per instruction.
+    Simd,
+}
+
+impl From<KernelsArg> for Kernels {
+    fn from(k: KernelsArg) -> Self {
+        match k {
+            KernelsArg::Scalar => Self::Scalar,
+            KernelsArg::Simd => Self::Simd,
+        }
+    }
+}
+
+fn kernels_name(k: Kernels) -> &'static str {
+    match k {
+        Kernels::Scalar => "scalar",
+        Kernels::Simd => "simd",
+    }
+}
+
+/// Parallelism and solver overrides shared by `run` and `batch`.
+#[derive(Args, Clone, Copy)]
+struct SolverArgs {
+    /// Run in a pool of this many threads (default: rayon's global pool, one thread per
+    /// core).
+    #[arg(long, value_name = "T")]
+    threads: Option<usize>,
+    /// Kernels: scalar or simd (default: the scene's, simd).
+    #[arg(long, value_enum)]
+    kernels: Option<KernelsArg>,
+    /// Substeps per frame (default: the scene's, 8).
+    #[arg(long, value_name = "S")]
+    substeps: Option<u32>,
+    /// Projection sweeps per substep (default: the scene's, 4).
+    #[arg(long, value_name = "I")]
+    iterations: Option<u32>,
+}
+
 #[derive(Subcommand)]
 enum Command {
-    /// Step the embedded default scene, a laparoscopic cholecystectomy (liver,
+    /// Step an embedded scene, by default the laparoscopic cholecystectomy (liver,
     /// gallbladder, the membrane between them, a grasper in three scripted phases: rest,
     /// drag, clamp), and print a summary: element counts, solver settings, milliseconds
     /// per frame (median and 99th percentile), per phase the physics and collision
     /// milliseconds, contacts and tool force, the largest volume error and the deepest
-    /// penetration.
+    /// penetration. The other scenes (liver, beam) report one phase, "all".
     Run {
         /// Print the summary as one JSON object.
         #[arg(long)]
         json: bool,
-        /// Frames to step (default: the scripted 300, i.e. 5 s).
+        /// The scene: cholecystectomy, liver (the liver alone, pinned, its left lobe
+        /// pulled) or beam (a cantilever under gravity).
+        #[arg(long, default_value_t = SceneName::Cholecystectomy, value_name = "NAME")]
+        scene: SceneName,
+        /// About this many tissue nodes (the cholecystectomy splits them 450:200
+        /// between liver and gallbladder; default 650).
+        #[arg(long, value_name = "N", conflicts_with_all = ["liver_nodes", "gallbladder_nodes"])]
+        nodes: Option<usize>,
+        /// Frames to step (default: the scene's scripted run, 300 frames (5 s) for the
+        /// cholecystectomy, 120 (2 s) for the others).
         #[arg(long)]
         frames: Option<usize>,
         /// Write every frame's organ and tool surfaces as VTK files (ParaView) into DIR.
         #[arg(long, value_name = "DIR")]
         vtk: Option<std::path::PathBuf>,
-        /// Render four moments of the run (one per phase and the end) side by side
-        /// into a PNG picture.
+        /// Render four moments of the run (one per phase and the end; quarters of the
+        /// run for the other scenes) side by side into a PNG picture.
         #[arg(long, value_name = "FILE")]
         png: Option<std::path::PathBuf>,
-        /// Liver resolution: about this many nodes (100 to 1,000,000).
-        #[arg(long, default_value_t = viscera::scenes::LIVER_NODES)]
-        liver_nodes: usize,
-        /// Gallbladder resolution: about this many nodes (100 to 1,000,000).
-        #[arg(long, default_value_t = viscera::scenes::GALLBLADDER_NODES)]
-        gallbladder_nodes: usize,
+        /// Cholecystectomy only: liver resolution, about this many nodes (100 to
+        /// 1,000,000; default 450).
+        #[arg(long)]
+        liver_nodes: Option<usize>,
+        /// Cholecystectomy only: gallbladder resolution, about this many nodes (100 to
+        /// 1,000,000; default 200).
+        #[arg(long)]
+        gallbladder_nodes: Option<usize>,
+        #[command(flatten)]
+        solver: SolverArgs,
+    },
+    /// Step COUNT copies of an embedded scene together, in parallel (one scene per task,
+    /// the way a robot-learning pipeline steps its environments), for one untimed
+    /// warm-up frame and then FRAMES timed frames, and print the throughput in
+    /// scene-steps per second.
+    Batch {
+        /// Print the summary as one JSON object.
+        #[arg(long)]
+        json: bool,
+        /// The scene: cholecystectomy, liver or beam.
+        #[arg(long, default_value_t = SceneName::Cholecystectomy, value_name = "NAME")]
+        scene: SceneName,
+        /// About this many tissue nodes per scene (default 650).
+        #[arg(long, value_name = "N")]
+        nodes: Option<usize>,
+        /// Number of scenes.
+        #[arg(long, value_name = "K", default_value_t = 64)]
+        count: usize,
+        /// Timed frames.
+        #[arg(long, value_name = "F", default_value_t = 60)]
+        frames: usize,
+        #[command(flatten)]
+        solver: SolverArgs,
     },
     /// Reproduce one of the seed paper's experiments: nonlinearity, creep, relaxation,
     /// beam-volume, gallbladder-volume, recovery (or "all"). Prints the acceptance
@@ -68,20 +150,91 @@ fn main() -> ExitCode {
     match cli.command {
         Command::Run {
             json,
+            scene,
+            nodes,
             frames,
             vtk,
             png,
             liver_nodes,
             gallbladder_nodes,
-        } => run(
+            solver,
+        } => {
+            let opts = RunOptions {
+                json,
+                scene,
+                nodes,
+                frames,
+                vtk: vtk.as_deref(),
+                png: png.as_deref(),
+                organ_nodes: (liver_nodes, gallbladder_nodes),
+                solver,
+            };
+            in_pool(solver.threads, || run(&opts))
+        }
+        Command::Batch {
             json,
+            scene,
+            nodes,
+            count,
             frames,
-            vtk.as_deref(),
-            png.as_deref(),
-            (liver_nodes, gallbladder_nodes),
-        ),
+            solver,
+        } => in_pool(solver.threads, || {
+            batch(json, scene, nodes, count, frames, &solver)
+        }),
         Command::Experiment { name, json, csv } => experiment(&name, json, csv.as_deref()),
     }
+}
+
+/// Run `job` inside a rayon pool of `threads` threads, or in the global pool.
+fn in_pool(threads: Option<usize>, job: impl FnOnce() -> ExitCode + Send) -> ExitCode {
+    let Some(t) = threads else {
+        return job();
+    };
+    if t == 0 {
+        eprintln!("error: --threads must be at least 1");
+        return ExitCode::from(2);
+    }
+    match rayon::ThreadPoolBuilder::new().num_threads(t).build() {
+        Ok(pool) => pool.install(job),
+        Err(e) => {
+            eprintln!("error: cannot start {t} threads: {e}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+/// Build the scene `run` and `batch` step and apply the solver overrides.
+fn make_scene(
+    name: SceneName,
+    nodes: Option<usize>,
+    (liver_nodes, gallbladder_nodes): (Option<usize>, Option<usize>),
+    solver: &SolverArgs,
+) -> Result<Scene, String> {
+    let organs = liver_nodes.is_some() || gallbladder_nodes.is_some();
+    let mut scene = if name == SceneName::Cholecystectomy && nodes.is_none() {
+        let l = liver_nodes.unwrap_or(LIVER_NODES);
+        let g = gallbladder_nodes.unwrap_or(GALLBLADDER_NODES);
+        Scene::Cholecystectomy(DefaultScene::try_with_resolution(l, g).map_err(|e| e.to_string())?)
+    } else if organs {
+        return Err(format!(
+            "--liver-nodes and --gallbladder-nodes apply to the cholecystectomy, not to '{name}'; use --nodes"
+        ));
+    } else {
+        build_scene(name, nodes).map_err(|e| e.to_string())?
+    };
+    let w = scene.world_mut();
+    let mut s = *w.settings();
+    if let Some(k) = solver.kernels {
+        s.kernels = k.into();
+    }
+    if let Some(n) = solver.substeps {
+        s.substeps = n;
+    }
+    if let Some(n) = solver.iterations {
+        s.iterations = n;
+    }
+    w.set_settings(s).map_err(|e| e.to_string())?;
+    Ok(scene)
 }
 
 fn percentile(sorted: &[f64], q: f64) -> f64 {
@@ -106,62 +259,116 @@ fn median(v: &mut [f64]) -> f64 {
     percentile(v, 0.5)
 }
 
-fn run(
+/// What `viscera run` was asked for.
+struct RunOptions<'a> {
     json: bool,
+    scene: SceneName,
+    nodes: Option<usize>,
     frames: Option<usize>,
-    vtk: Option<&Path>,
-    png: Option<&Path>,
-    (liver_nodes, gallbladder_nodes): (usize, usize),
-) -> ExitCode {
-    let mut scene = DefaultScene::with_resolution(liver_nodes, gallbladder_nodes);
-    let frames = frames.unwrap_or(scene.frames);
+    vtk: Option<&'a Path>,
+    png: Option<&'a Path>,
+    organ_nodes: (Option<usize>, Option<usize>),
+    solver: SolverArgs,
+}
+
+/// The one phase of the scenes without a script.
+const ALL: [Phase; 1] = [Phase {
+    name: "all",
+    start: 0.0,
+    end: f64::INFINITY,
+}];
+
+fn scene_line(scene: &Scene) -> String {
+    match scene {
+        Scene::Cholecystectomy(_) => "viscera default scene: laparoscopic cholecystectomy (liver, gallbladder, membrane, grasper)".to_owned(),
+        Scene::Liver(s) => format!(
+            "viscera scene liver: liver-like solid pinned at its ligaments, under gravity, its left lobe pulled by {:.1} N (ramped over {} s) on a patch of {} nodes",
+            viscera::scenes::liver::PULL.length(),
+            viscera::scenes::liver::RAMP,
+            s.patch.len()
+        ),
+        Scene::Beam(s) => format!(
+            "viscera scene beam: {} x {} x {} m cantilever of {} x {} x {} cells, x = 0 face pinned, under gravity",
+            viscera::scenes::beam::LENGTH,
+            viscera::scenes::beam::WIDTH,
+            viscera::scenes::beam::WIDTH,
+            s.cells[0],
+            s.cells[1],
+            s.cells[2]
+        ),
+    }
+}
+
+fn run(opts: &RunOptions<'_>) -> ExitCode {
+    let built = Instant::now();
+    let mut scene = match make_scene(opts.scene, opts.nodes, opts.organ_nodes, &opts.solver) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let build_seconds = built.elapsed().as_secs_f64();
+    let (json, vtk, png) = (opts.json, opts.vtk, opts.png);
+    let frames = opts.frames.unwrap_or(scene.frames());
+    let scripted = matches!(scene, Scene::Cholecystectomy(_));
+    let phase_list: &[Phase] = if scripted { &PHASES } else { &ALL };
+    let tool = scene.tool();
+    let tissue = scene.tissue_bodies();
     let (w_px, h_px) = (480, 360);
-    let camera = render::world_camera(&scene.world, w_px, h_px);
-    let shots: Vec<usize> = [0.5, 2.5, 4.5, 5.0]
-        .iter()
-        .map(|t| ((t * 60.0) as usize).clamp(1, frames.max(1)))
-        .collect();
+    let camera = render::world_camera(scene.world(), w_px, h_px);
+    let shots: Vec<usize> = if scripted {
+        [0.5, 2.5, 4.5, 5.0]
+            .iter()
+            .map(|t| ((t * 60.0) as usize).clamp(1, frames.max(1)))
+            .collect()
+    } else {
+        (1..=4).map(|q| (q * frames / 4).max(1)).collect()
+    };
     let mut pictures = Vec::new();
     let mut ms = Vec::with_capacity(frames);
     let mut max_volume_error = 0.0_f64;
     let mut max_penetration = 0.0_f32;
-    let mut phases: Vec<PhaseStats> = PHASES.iter().map(|_| PhaseStats::default()).collect();
+    let mut phases: Vec<PhaseStats> = phase_list.iter().map(|_| PhaseStats::default()).collect();
     for _ in 0..frames {
-        let t = scene.world.time() + f64::from(scene.world.settings().frame_dt);
+        let t = scene.world().time() + f64::from(scene.world().settings().frame_dt);
         scene.drive(t);
         let start = Instant::now();
-        scene.world.step();
+        scene.world_mut().step();
         let total = start.elapsed().as_secs_f64() * 1e3;
         ms.push(total);
-        let stats = scene.world.contact_stats();
+        let world = scene.world();
+        let stats = world.contact_stats();
         max_penetration = max_penetration.max(stats.max_penetration);
-        let half = 0.5 * f64::from(scene.world.settings().frame_dt);
-        let k = PHASES
+        let half = 0.5 * f64::from(world.settings().frame_dt);
+        let k = phase_list
             .iter()
             .position(|p| t < p.end + half)
-            .unwrap_or(PHASES.len() - 1);
+            .unwrap_or(phase_list.len() - 1);
         let ph = &mut phases[k];
         let coll = stats.collision_seconds * 1e3;
         ph.frames += 1;
         ph.collision_ms.push(coll);
         ph.physics_ms.push(total - coll);
         ph.contacts += stats.active as f64;
-        let (f, _) = scene.world.tool_wrench(scene.tool);
-        for c in 0..3 {
-            ph.tool_force[c] += f64::from(f[c]);
+        if let Some(tool) = tool {
+            let (f, _) = world.tool_wrench(tool);
+            for c in 0..3 {
+                ph.tool_force[c] += f64::from(f[c]);
+            }
         }
-        for b in 0..2 {
-            max_volume_error = max_volume_error.max((scene.world.volume_ratio(b) - 1.0).abs());
+        for b in 0..tissue {
+            max_volume_error = max_volume_error.max((world.volume_ratio(b) - 1.0).abs());
         }
-        let frame = scene.world.frame() as usize;
+        let frame = world.frame() as usize;
         if let Some(dir) = vtk {
-            if let Err(e) = output::write_world_surfaces(dir, frame, &scene.world) {
+            if let Err(e) = output::write_world_surfaces(dir, frame, world) {
                 eprintln!("error: cannot write VTK files into {}: {e}", dir.display());
                 return ExitCode::from(2);
             }
         }
         if png.is_some() && shots.contains(&frame) {
-            pictures.push(render::render_world_from(&scene.world, &camera, w_px, h_px));
+            pictures.push(render::render_world_from(world, &camera, w_px, h_px));
         }
     }
     if let Some(path) = png {
@@ -170,11 +377,12 @@ fn run(
             return ExitCode::from(2);
         }
     }
-    let finite = scene.world.positions().iter().all(|p| p.is_finite());
+    let finite = scene.world().positions().iter().all(|p| p.is_finite());
     ms.sort_by(f64::total_cmp);
-    let w = &scene.world;
+    let w = scene.world();
     let sys = w.system();
     let s = w.settings();
+    let threads = rayon::current_num_threads();
     let constraints = json!({
         "strain_limit": sys.strain_limits.len(),
         "tet_volume": sys.tet_volumes.len(),
@@ -183,23 +391,35 @@ fn run(
         "plane": sys.planes.len(),
     });
     let (median_ms, p99) = (percentile(&ms, 0.5), percentile(&ms, 0.99));
-    let phase_json: Vec<Value> = PHASES
+    let phase_json: Vec<Value> = phase_list
         .iter()
         .zip(&mut phases)
         .map(|(p, st)| {
             let n = st.frames.max(1) as f64;
-            json!({
+            let mut v = json!({
                 "name": p.name,
                 "frames": st.frames,
                 "physics_ms": median(&mut st.physics_ms),
                 "collision_ms": median(&mut st.collision_ms),
                 "contacts": st.contacts / n,
-                "tool_force": [st.tool_force[0] / n, st.tool_force[1] / n, st.tool_force[2] / n],
-            })
+            });
+            if tool.is_some() {
+                v["tool_force"] = json!([
+                    st.tool_force[0] / n,
+                    st.tool_force[1] / n,
+                    st.tool_force[2] / n
+                ]);
+            }
+            v
         })
         .collect();
     if json {
         let v = json!({
+            "scene": scene.name().as_str(),
+            "threads": threads,
+            "kernels": kernels_name(s.kernels),
+            "build_seconds": build_seconds,
+            "tissue_nodes": scene.tissue_nodes(),
             "nodes": w.nodes().len(),
             "springs": w.springs().len(),
             "constraints": constraints,
@@ -217,16 +437,24 @@ fn run(
         });
         println!("{v}");
     } else {
-        println!("viscera default scene: laparoscopic cholecystectomy (liver, gallbladder, membrane, grasper)");
-        for warning in &scene.report.warnings {
+        println!("{}", scene_line(&scene));
+        for warning in &scene.report().warnings {
             println!("  note: {warning}");
         }
-        println!(
-            "  nodes        {} (springs {}, {} of them membrane)",
-            w.nodes().len(),
-            w.springs().len(),
-            scene.membrane_springs
-        );
+        if let Scene::Cholecystectomy(c) = &scene {
+            println!(
+                "  nodes        {} (springs {}, {} of them membrane)",
+                w.nodes().len(),
+                w.springs().len(),
+                c.membrane_springs
+            );
+        } else {
+            println!(
+                "  nodes        {} (springs {})",
+                w.nodes().len(),
+                w.springs().len()
+            );
+        }
         println!(
             "  constraints  strain limit {}, tet volume {}, surface volume {}, attachment slots {}",
             sys.strain_limits.len(),
@@ -240,31 +468,121 @@ fn run(
             sys.colliders.triangles.len()
         );
         println!(
-            "  solver       {} frames of {:.2} ms, {} substeps, {} iterations",
+            "  solver       {} frames of {:.2} ms, {} substeps, {} iterations, {} kernels, {} threads",
             frames,
             1e3 * s.frame_dt,
             s.substeps,
-            s.iterations
+            s.iterations,
+            kernels_name(s.kernels),
+            threads
         );
+        println!("  build        {build_seconds:.3} s");
         println!("  ms/frame     median {median_ms:.3}, p99 {p99:.3}");
         for p in &phase_json {
-            println!(
-                "  phase {:6} {:4} frames, physics {:.3} ms, collision {:.3} ms, {:.1} contacts, tool force [{:.3}, {:.3}, {:.3}] N",
+            print!(
+                "  phase {:6} {:4} frames, physics {:.3} ms, collision {:.3} ms, {:.1} contacts",
                 p["name"].as_str().unwrap_or(""),
                 p["frames"],
                 p["physics_ms"].as_f64().unwrap_or(f64::NAN),
                 p["collision_ms"].as_f64().unwrap_or(f64::NAN),
                 p["contacts"].as_f64().unwrap_or(f64::NAN),
-                p["tool_force"][0].as_f64().unwrap_or(f64::NAN),
-                p["tool_force"][1].as_f64().unwrap_or(f64::NAN),
-                p["tool_force"][2].as_f64().unwrap_or(f64::NAN),
             );
+            if tool.is_some() {
+                print!(
+                    ", tool force [{:.3}, {:.3}, {:.3}] N",
+                    p["tool_force"][0].as_f64().unwrap_or(f64::NAN),
+                    p["tool_force"][1].as_f64().unwrap_or(f64::NAN),
+                    p["tool_force"][2].as_f64().unwrap_or(f64::NAN),
+                );
+            }
+            println!();
         }
         println!(
             "  max volume error {:.3}%, max penetration {:.3} mm",
             100.0 * max_volume_error,
             1e3 * max_penetration
         );
+    }
+    if finite {
+        ExitCode::SUCCESS
+    } else {
+        eprintln!("error: non-finite positions after the run");
+        ExitCode::FAILURE
+    }
+}
+
+fn batch(
+    json: bool,
+    name: SceneName,
+    nodes: Option<usize>,
+    count: usize,
+    frames: usize,
+    solver: &SolverArgs,
+) -> ExitCode {
+    if count == 0 {
+        eprintln!("error: --count must be at least 1");
+        return ExitCode::from(2);
+    }
+    let built = Instant::now();
+    let first = match make_scene(name, nodes, (None, None), solver) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let mut scenes = vec![first; count];
+    let build_seconds = built.elapsed().as_secs_f64();
+    // One untimed frame: the first frame sizes the broad phase and the dashpot split.
+    vbatch::step_scenes(&mut scenes);
+    let mut ms = Vec::with_capacity(frames);
+    let start = Instant::now();
+    for _ in 0..frames {
+        let t = Instant::now();
+        vbatch::step_scenes(&mut scenes);
+        ms.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    let seconds = start.elapsed().as_secs_f64();
+    ms.sort_by(f64::total_cmp);
+    let finite = scenes
+        .iter()
+        .all(|s| s.world().positions().iter().all(|p| p.is_finite()));
+    let w: &World = scenes[0].world();
+    let s = w.settings();
+    let threads = rayon::current_num_threads();
+    let steps = (count * frames) as f64;
+    let per_s = steps / seconds;
+    let node_steps = per_s * scenes[0].tissue_nodes() as f64;
+    let (median_ms, p99) = (percentile(&ms, 0.5), percentile(&ms, 0.99));
+    if json {
+        let v = json!({
+            "scene": name.as_str(),
+            "tissue_nodes": scenes[0].tissue_nodes(),
+            "nodes": w.nodes().len(),
+            "count": count,
+            "frames": frames,
+            "threads": threads,
+            "kernels": kernels_name(s.kernels),
+            "substeps": s.substeps,
+            "iterations": s.iterations,
+            "build_seconds": build_seconds,
+            "seconds": seconds,
+            "scene_steps_per_second": per_s,
+            "node_steps_per_second": node_steps,
+            "ms_per_batch_step": {"median": median_ms, "p99": p99},
+        });
+        println!("{v}");
+    } else {
+        println!(
+            "viscera batch: {count} x {name} ({} tissue nodes each), {frames} frames, {threads} threads, {} kernels, {} substeps, {} iterations",
+            scenes[0].tissue_nodes(),
+            kernels_name(s.kernels),
+            s.substeps,
+            s.iterations
+        );
+        println!("  build        {build_seconds:.3} s");
+        println!("  batch step   median {median_ms:.3} ms, p99 {p99:.3} ms");
+        println!("  throughput   {per_s:.1} scene-steps/s ({node_steps:.3e} node-steps/s)");
     }
     if finite {
         ExitCode::SUCCESS

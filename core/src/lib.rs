@@ -16,7 +16,8 @@
 //!
 //! Layers, each using only those below it: [`data`] and [`geometry`] →
 //! [`constraints`] → [`solver`] → [`tool`], [`builder`] and [`world`] →
-//! [`output`], [`experiments`] and [`scenes`].
+//! [`output`], [`experiments`] and [`scenes`] → [`batch`] (many scenes stepped in
+//! parallel).
 //!
 //! Units are SI throughout (m, kg, s, N).
 //!
@@ -35,6 +36,7 @@
 //! assert!(world.volume_ratio(0) > 0.95);
 //! ```
 
+pub mod batch;
 pub mod builder;
 pub mod constraints;
 pub mod data;

@@ -340,12 +340,15 @@ impl World {
             });
         }
         self.sys.nodes.external_forces[i] = force;
-        self.sys.plan.external_forces = self
-            .sys
-            .nodes
-            .external_forces
-            .iter()
-            .any(|f| *f != Vec3::ZERO);
+        // A non-zero force switches the stage on without a scan (setting many nodes'
+        // forces is then linear, not quadratic); only a zero one may switch it off.
+        self.sys.plan.external_forces = force != Vec3::ZERO
+            || self
+                .sys
+                .nodes
+                .external_forces
+                .iter()
+                .any(|f| *f != Vec3::ZERO);
         Ok(())
     }
 
