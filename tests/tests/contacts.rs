@@ -204,3 +204,42 @@ fn sphere_rests_on_a_plane_at_its_radius() {
     );
     assert!(world.violations().plane < 0.01 * r);
 }
+
+/// The broad phase's group culling (primitives far from every other body left out of
+/// the hash) finds exactly the pairs the unculled hash finds, frame after frame of the
+/// cholecystectomy script (tool contacts, the two organs pressed together).
+#[test]
+fn group_culling_finds_the_same_pairs() {
+    let mut s = viscera::scenes::DefaultScene::new();
+    let mut checked = 0;
+    let mut nonempty = 0;
+    for f in 0..300 {
+        s.drive((f + 1) as f64 / 60.0);
+        s.world.step();
+        if f % 10 != 0 {
+            continue;
+        }
+        let dt = s.world.settings().frame_dt;
+        let mut on = s.world.system().clone();
+        let mut off = on.clone();
+        off.no_group_culling = true;
+        on.broad_phase(dt);
+        off.broad_phase(dt);
+        let pairs = |c: &viscera::constraints::Contacts| {
+            c.kinds
+                .iter()
+                .zip(&c.a)
+                .zip(&c.b)
+                .map(|((k, a), b)| (format!("{k:?}"), *a, *b))
+                .collect::<Vec<_>>()
+        };
+        let (p_on, p_off) = (pairs(&on.contacts), pairs(&off.contacts));
+        assert_eq!(p_on, p_off, "frame {f}");
+        let culled = on.sphere_boxes.iter().filter(|b| !b.is_valid()).count();
+        assert!(culled > 0, "frame {f}: nothing culled");
+        nonempty += usize::from(!p_on.is_empty());
+        checked += 1;
+    }
+    assert_eq!(checked, 30);
+    assert!(nonempty > 5, "only {nonempty} frames with candidate pairs");
+}

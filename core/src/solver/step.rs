@@ -102,6 +102,11 @@ pub struct System {
     pub sphere_boxes: Vec<Aabb>,
     /// Boxes of the triangles (broad-phase scratch).
     pub triangle_boxes: Vec<Aabb>,
+    /// Box of each collision group's primitives (broad-phase scratch).
+    pub group_boxes: Vec<Aabb>,
+    /// Switch off the broad phase's group culling (it never changes the pairs found;
+    /// the switch exists so a test can show that).
+    pub no_group_culling: bool,
     /// Wall-clock seconds spent on collision (broad phase and contact projection) in
     /// the last frame.
     pub collision_seconds: f64,
@@ -395,7 +400,7 @@ impl System {
     /// Candidate contact pairs for the coming frame: boxes of every primitive,
     /// inflated by how far its nodes can move in the frame (capped at 5 cm), through
     /// the spatial hash.
-    fn broad_phase(&mut self, frame_dt: f32) {
+    pub fn broad_phase(&mut self, frame_dt: f32) {
         let start = std::time::Instant::now();
         let x = &self.nodes.positions;
         // How far node i may move this frame: its speed times the frame for dynamic
@@ -431,6 +436,49 @@ impl System {
                 min: a.min(b).min(c) - e,
                 max: a.max(b).max(c) + e,
             });
+        }
+        // Cull by group: a primitive whose box meets no other group's box (and whose
+        // group does not collide with itself) can be in no pair the filter accepts, so
+        // it is left out of the hash (an empty box is skipped). The pairs found are the
+        // same; the hash sees only the primitives near another body.
+        let groups = col
+            .sphere_groups
+            .iter()
+            .chain(&col.triangle_groups)
+            .map(|&g| g as usize + 1)
+            .max()
+            .unwrap_or(0);
+        self.group_boxes.clear();
+        self.group_boxes.resize(groups, Aabb::EMPTY);
+        for (b, &g) in self.sphere_boxes.iter().zip(&col.sphere_groups) {
+            if let Some(gb) = self.group_boxes.get_mut(g as usize) {
+                *gb = gb.union(*b);
+            }
+        }
+        for (b, &g) in self.triangle_boxes.iter().zip(&col.triangle_groups) {
+            if let Some(gb) = self.group_boxes.get_mut(g as usize) {
+                *gb = gb.union(*b);
+            }
+        }
+        let gb = &self.group_boxes;
+        let near_other = |b: &Aabb, g: u32| -> bool {
+            let g = g as usize;
+            col.self_collision.get(g).copied().unwrap_or(false)
+                || gb
+                    .iter()
+                    .enumerate()
+                    .any(|(h, o)| h != g && o.is_valid() && o.overlaps(b))
+        };
+        let cull = !self.no_group_culling;
+        for (b, &g) in self.sphere_boxes.iter_mut().zip(&col.sphere_groups) {
+            if cull && !near_other(b, g) {
+                *b = Aabb::EMPTY;
+            }
+        }
+        for (b, &g) in self.triangle_boxes.iter_mut().zip(&col.triangle_groups) {
+            if cull && !near_other(b, g) {
+                *b = Aabb::EMPTY;
+            }
         }
         self.contacts.clear();
         let pairs = self.hash.find_pairs(&self.sphere_boxes, |i, j| {
