@@ -37,6 +37,11 @@ pub trait Lanes:
     fn lane(self, k: usize) -> f32;
     /// All lanes as an array (lanes past `N` are 0).
     fn to_lanes(self) -> [f32; 8];
+    /// The lanes as points: `out[k] = [x_k, y_k, z_k]` (lanes past `N` are 0).
+    fn scatter3(x: Self, y: Self, z: Self) -> [[f32; 3]; 8];
+    /// The points at packed offsets `i[k]` (`x, y, z` at `src[i[k]..i[k] + 3]`), as
+    /// three lane vectors. The same values whichever way a width loads them.
+    fn gather3(src: &[f32], i: &[usize; 8]) -> (Self, Self, Self);
     /// Load `src[start..start + count]` (`count <= N`); the padding lanes repeat
     /// `src[start]`.
     fn load(src: &[f32], start: usize, count: usize) -> Self;
@@ -95,6 +100,16 @@ impl Lanes for f32 {
     #[inline(always)]
     fn to_lanes(self) -> [f32; 8] {
         [self, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    }
+    #[inline(always)]
+    fn gather3(src: &[f32], i: &[usize; 8]) -> (Self, Self, Self) {
+        (src[i[0]], src[i[0] + 1], src[i[0] + 2])
+    }
+    #[inline(always)]
+    fn scatter3(x: Self, y: Self, z: Self) -> [[f32; 3]; 8] {
+        let mut out = [[0.0; 3]; 8];
+        out[0] = [x, y, z];
+        out
     }
     #[inline(always)]
     fn load(src: &[f32], start: usize, _count: usize) -> Self {
@@ -165,6 +180,54 @@ impl Lanes for f32x8 {
     fn to_lanes(self) -> [f32; 8] {
         self.to_array()
     }
+    /// Eight 16-byte loads (the point plus the next float, or a zero past the end)
+    /// and two 4×4 transposes, instead of 24 single-lane inserts.
+    #[inline(always)]
+    fn gather3(src: &[f32], i: &[usize; 8]) -> (Self, Self, Self) {
+        use wide::f32x4;
+        let row = |o: usize| -> f32x4 {
+            match src.get(o..o + 4) {
+                Some(q) => f32x4::new([q[0], q[1], q[2], q[3]]),
+                None => f32x4::new([src[o], src[o + 1], src[o + 2], 0.0]),
+            }
+        };
+        let lo = f32x4::transpose([row(i[0]), row(i[1]), row(i[2]), row(i[3])]);
+        let hi = f32x4::transpose([row(i[4]), row(i[5]), row(i[6]), row(i[7])]);
+        let join = |a: f32x4, b: f32x4| {
+            let (a, b) = (a.to_array(), b.to_array());
+            f32x8::new([a[0], a[1], a[2], a[3], b[0], b[1], b[2], b[3]])
+        };
+        (join(lo[0], hi[0]), join(lo[1], hi[1]), join(lo[2], hi[2]))
+    }
+    /// Two 4×4 transposes of the halves instead of 24 single-lane extracts.
+    #[inline(always)]
+    fn scatter3(x: Self, y: Self, z: Self) -> [[f32; 3]; 8] {
+        use wide::f32x4;
+        let half = |v: f32x8| {
+            let a = v.to_array();
+            (
+                f32x4::new([a[0], a[1], a[2], a[3]]),
+                f32x4::new([a[4], a[5], a[6], a[7]]),
+            )
+        };
+        let ((xl, xh), (yl, yh), (zl, zh)) = (half(x), half(y), half(z));
+        let lo = f32x4::transpose([xl, yl, zl, f32x4::ZERO]);
+        let hi = f32x4::transpose([xh, yh, zh, f32x4::ZERO]);
+        let p = |r: f32x4| {
+            let a = r.to_array();
+            [a[0], a[1], a[2]]
+        };
+        [
+            p(lo[0]),
+            p(lo[1]),
+            p(lo[2]),
+            p(lo[3]),
+            p(hi[0]),
+            p(hi[1]),
+            p(hi[2]),
+            p(hi[3]),
+        ]
+    }
     #[inline(always)]
     fn load(src: &[f32], start: usize, count: usize) -> Self {
         if count == 8 {
@@ -230,11 +293,8 @@ impl<L: Lanes> V3<L> {
         for (k, ik) in i.iter_mut().enumerate().take(L::N) {
             *ik = 3 * idx(k);
         }
-        V3(
-            L::from_fn(|k| src[i[k]]),
-            L::from_fn(|k| src[i[k] + 1]),
-            L::from_fn(|k| src[i[k] + 2]),
-        )
+        let (x, y, z) = L::gather3(src, &i);
+        V3(x, y, z)
     }
     /// Lane `k` as an array.
     #[inline(always)]
@@ -244,8 +304,7 @@ impl<L: Lanes> V3<L> {
     /// The lanes unpacked: `out[k]` is lane `k`'s point.
     #[inline(always)]
     pub fn unpack(&self) -> [[f32; 3]; 8] {
-        let (a, b, c) = (self.0.to_lanes(), self.1.to_lanes(), self.2.to_lanes());
-        core::array::from_fn(|k| [a[k], b[k], c[k]])
+        L::scatter3(self.0, self.1, self.2)
     }
     /// `self + o`.
     #[inline(always)]
