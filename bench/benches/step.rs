@@ -29,5 +29,48 @@ fn bench_step(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench_step);
+/// A sleeping world against the same world awake, and a scene that holds nothing but
+/// free nodes (every stage but the prediction skipped).
+fn bench_skips(c: &mut Criterion) {
+    let mut g = c.benchmark_group("skip");
+    let mut asleep = cube_world();
+    asleep
+        .set_sleeping(Some(viscera::SleepParams::default()))
+        .expect("valid");
+    let mut awake = asleep.clone();
+    for _ in 0..3000 {
+        asleep.step();
+        if asleep.is_asleep() {
+            break;
+        }
+    }
+    assert!(asleep.is_asleep(), "the cube settles");
+    awake.set_sleeping(None).expect("valid");
+    for _ in 0..60 {
+        awake.step();
+    }
+    g.bench_function("cube_awake", |b| {
+        b.iter(|| {
+            awake.step();
+            black_box(awake.positions()[0]);
+        });
+    });
+    g.bench_function("cube_asleep", |b| {
+        b.iter(|| {
+            asleep.step();
+            black_box(asleep.positions()[0]);
+        });
+    });
+    let mut free = viscera_bench::free_nodes(343);
+    g.throughput(Throughput::Elements(343));
+    g.bench_function("free_nodes_343", |b| {
+        b.iter(|| {
+            free.step();
+            black_box(free.positions()[0]);
+        });
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench_step, bench_skips);
 criterion_main!(benches);

@@ -28,6 +28,28 @@ pub fn cube_world() -> World {
     cube_scene(&cube_material(0.5), settings, false).0
 }
 
+/// `n` free nodes (1 g each, 1 cm apart) falling under gravity: no springs, no
+/// constraints, no colliders, so the step plan holds nothing but the prediction.
+///
+/// # Panics
+/// Never for `n >= 1` (the scene is valid by construction).
+#[must_use]
+pub fn free_nodes(n: usize) -> World {
+    let positions: Vec<Vec3> = (0..n)
+        .map(|i| Vec3::new((i % 7) as f32, ((i / 7) % 7) as f32, (i / 49) as f32) * 0.01)
+        .collect();
+    let masses = vec![1e-3; n];
+    let material = viscera::Material {
+        springs: false,
+        strain_limit: None,
+        volume_compliance: None,
+        ..viscera::Material::default()
+    };
+    let mut scene = viscera::SceneBuilder::new();
+    scene.custom("free", &positions, &masses, &[], &material);
+    scene.build().expect("valid").0
+}
+
 /// Collision primitives for the broad-phase benchmark: `n` node spheres in a unit
 /// cube, sized so that each overlaps about six others (the density of a mesh's
 /// vertex spheres), plus `n` small triangles spread the same way.

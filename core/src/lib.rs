@@ -55,4 +55,4 @@ pub use glam;
 pub use material::{Material, StrainLimit};
 pub use solver::{Dashpot, Kernels, SolverSettings};
 pub use tool::{ToolDesc, ToolId, ToolPart, ToolPose};
-pub use world::{ContactStats, World, WorldError};
+pub use world::{ContactStats, SleepParams, World, WorldError};

@@ -203,6 +203,26 @@ impl Stability {
     }
 }
 
+/// When a world at rest falls asleep (see [`World::set_sleeping`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SleepParams {
+    /// Every movable node slower than this (m/s)…
+    pub speed: f32,
+    /// …for this many frames in a row, with no kinematic node moving, and the world
+    /// sleeps.
+    pub frames: u32,
+}
+
+impl Default for SleepParams {
+    /// 0.1 mm/s for half a second at 60 frames per second.
+    fn default() -> Self {
+        Self {
+            speed: 1e-4,
+            frames: 30,
+        }
+    }
+}
+
 /// A built scene: the arenas, the bodies and the settings.
 #[derive(Clone, Debug)]
 pub struct World {
@@ -212,6 +232,9 @@ pub struct World {
     settings: SolverSettings,
     time: f64,
     frame: u64,
+    sleep: Option<SleepParams>,
+    still_frames: u32,
+    asleep: bool,
 }
 
 impl World {
@@ -228,14 +251,91 @@ impl World {
             settings,
             time: 0.0,
             frame: 0,
+            sleep: None,
+            still_frames: 0,
+            asleep: false,
         }
     }
 
     /// Advance one frame of `settings().frame_dt` seconds.
+    ///
+    /// A sleeping world (see [`World::set_sleeping`]) only advances its clock: its
+    /// state, the recorded impulses and the observables stay as they were.
     pub fn step(&mut self) {
-        self.sys.step(&self.settings);
         self.time += f64::from(self.settings.frame_dt);
         self.frame += 1;
+        if self.asleep {
+            self.sys.collision_seconds = 0.0;
+            return;
+        }
+        self.sys.step(&self.settings);
+        if let Some(p) = self.sleep {
+            if self.at_rest(p.speed) {
+                self.still_frames = self.still_frames.saturating_add(1);
+                self.asleep = self.still_frames >= p.frames;
+            } else {
+                self.still_frames = 0;
+            }
+        }
+    }
+
+    /// Let the world fall asleep once it has come to rest (`Some`), or never
+    /// (`None`, the default). Asleep, [`World::step`] costs next to nothing. Any change
+    /// from outside — a kinematic target, an external force, an attachment, a tool
+    /// pose, positions, a plane, the settings — wakes it, as does switching sleeping
+    /// off. A world with Maxwell branches never sleeps (their internal state keeps
+    /// relaxing while the nodes are still). Sleeping stops slow creep a little early:
+    /// choose `speed` well below the slowest motion that matters.
+    ///
+    /// # Errors
+    /// A speed that is not finite and positive, or zero frames.
+    pub fn set_sleeping(&mut self, params: Option<SleepParams>) -> Result<(), WorldError> {
+        if let Some(p) = params {
+            if !(p.speed.is_finite() && p.speed > 0.0) || p.frames == 0 {
+                return Err(WorldError::NonFinite {
+                    what: "sleep parameters (speed finite and > 0, frames > 0)",
+                });
+            }
+        }
+        self.sleep = params;
+        self.wake();
+        Ok(())
+    }
+
+    /// Whether the world is asleep.
+    #[must_use]
+    pub fn is_asleep(&self) -> bool {
+        self.asleep
+    }
+
+    /// Wake the world (a no-op when awake); it must be still for the full number of
+    /// frames again before it sleeps.
+    pub fn wake(&mut self) {
+        self.asleep = false;
+        self.still_frames = 0;
+    }
+
+    /// No movable node faster than `speed`, no kinematic node moved in the last frame,
+    /// no Maxwell branch.
+    fn at_rest(&self, speed: f32) -> bool {
+        let sys = &self.sys;
+        if sys.plan.maxwell {
+            return false;
+        }
+        let moved = sys
+            .kinematic_start
+            .iter()
+            .zip(&sys.kinematic_targets)
+            .any(|(a, b)| a != b);
+        if moved {
+            return false;
+        }
+        let s2 = speed * speed;
+        sys.nodes
+            .velocities
+            .iter()
+            .zip(&sys.nodes.inv_masses)
+            .all(|(v, &w)| w <= 0.0 || v.length_squared() <= s2)
     }
 
     /// Simulated time (s).
@@ -262,6 +362,9 @@ impl World {
     /// If a field is out of range (the old settings are kept).
     pub fn set_settings(&mut self, settings: SolverSettings) -> Result<(), WorldError> {
         settings.validate()?;
+        if settings != self.settings {
+            self.wake();
+        }
         self.settings = settings;
         Ok(())
     }
@@ -324,6 +427,9 @@ impl World {
         if k == u32::MAX {
             return Err(WorldError::NotKinematic { node: node.0 });
         }
+        if self.sys.kinematic_targets[k as usize] != target {
+            self.wake();
+        }
         self.sys.kinematic_targets[k as usize] = target;
         Ok(())
     }
@@ -338,6 +444,9 @@ impl World {
             return Err(WorldError::NonFinite {
                 what: "external force",
             });
+        }
+        if self.sys.nodes.external_forces[i] != force {
+            self.wake();
         }
         self.sys.nodes.external_forces[i] = force;
         // A non-zero force switches the stage on without a scan (setting many nodes'
@@ -376,6 +485,9 @@ impl World {
                 what: "attachment target",
             });
         }
+        if self.sys.attachments.targets[k] != target {
+            self.wake();
+        }
         self.sys.attachments.targets[k] = target;
         Ok(())
     }
@@ -390,6 +502,9 @@ impl World {
         active: bool,
     ) -> Result<(), WorldError> {
         let k = self.check_attachment(id)?;
+        if self.sys.attachments.active[k] != active {
+            self.wake();
+        }
         let a = &mut self.sys.attachments;
         a.active[k] = active;
         a.lambdas[k] = 0.0;
@@ -423,6 +538,10 @@ impl World {
             .ok_or(WorldError::NoSuchTool { tool: id.0, count })?;
         if !pose.is_finite() {
             return Err(WorldError::NonFinite { what: "tool pose" });
+        }
+        if tool.pose != pose {
+            self.asleep = false;
+            self.still_frames = 0;
         }
         tool.pose = pose;
         let sys = &mut self.sys;
@@ -506,6 +625,7 @@ impl World {
         if !positions.iter().all(|p| p.is_finite()) {
             return Err(WorldError::NonFinite { what: "positions" });
         }
+        self.wake();
         let nodes = &mut self.sys.nodes;
         nodes.positions.copy_from_slice(positions);
         nodes.prev_positions.copy_from_slice(positions);
@@ -529,10 +649,14 @@ impl World {
         }
         let planes = &mut self.sys.planes;
         let count = planes.len();
-        *planes
+        let slot = planes
             .offsets
             .get_mut(p)
-            .ok_or(WorldError::NoSuchPlane { plane: p, count })? = offset;
+            .ok_or(WorldError::NoSuchPlane { plane: p, count })?;
+        if *slot != offset {
+            *slot = offset;
+            self.wake();
+        }
         Ok(())
     }
 
