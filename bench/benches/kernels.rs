@@ -44,8 +44,8 @@ use viscera_simd::{
     dashpot_per_spring, dashpot_per_spring_x8, dashpot_setup_lanes, dashpot_setup_x8,
     gather_per_node, project_strain_limits, project_strain_limits_x8, project_tets,
     project_tets_x8, spring_forces_per_spring, spring_forces_per_spring_x8, Colouring,
-    NodeAdjacency, ProjectState, SpringParams, StrainOut, StrainSet, SubstepConstants, TetOut,
-    TetSet, PARALLEL_COLOUR,
+    NodeAdjacency, ProjectState, Slack, SpringParams, StrainOut, StrainSet, SubstepConstants,
+    TetOut, TetSet, PARALLEL_COLOUR,
 };
 use wide::f32x8;
 
@@ -858,6 +858,8 @@ fn bench_size(c: &mut Criterion, size: &Size) {
         let (mut xs, mut xv) = (mesh.x.clone(), mesh.x.clone());
         let (mut ls, mut lv) = (vec![0.0f32; m], vec![0.0f32; m]);
         let (mut scr_s, mut scr_v) = (Vec::<StrainOut>::new(), Vec::<StrainOut>::new());
+        // Every sweep records (an empty reference): the full kernel, nothing skipped.
+        let (mut sl_s, mut sl_v) = (vec![0.0f32; m], vec![0.0f32; m]);
         let set = strains.set();
         let before = strains.active_fraction(&xs, &ls);
         {
@@ -868,14 +870,28 @@ fn bench_size(c: &mut Criterion, size: &Size) {
                 w: &mesh.w,
                 imp: &mut none,
             };
-            project_strain_limits(&mut st, &set, &mut ls, &k, &mut scr_s);
+            project_strain_limits(
+                &mut st,
+                &set,
+                &mut ls,
+                &k,
+                &mut scr_s,
+                &mut full_sweep(&mut sl_s),
+            );
             let mut st = ProjectState {
                 x: &mut xv,
                 x_prev: &mesh.x,
                 w: &mesh.w,
                 imp: &mut none,
             };
-            project_strain_limits_x8(&mut st, &set, &mut lv, &k, &mut scr_v);
+            project_strain_limits_x8(
+                &mut st,
+                &set,
+                &mut lv,
+                &k,
+                &mut scr_v,
+                &mut full_sweep(&mut sl_v),
+            );
             assert_eq!(bits(&xs), bits(&xv), "{name} twins differ");
             assert_eq!(bits(&ls), bits(&lv), "{name} twins differ");
         }
@@ -892,7 +908,14 @@ fn bench_size(c: &mut Criterion, size: &Size) {
                     w: &mesh.w,
                     imp: &mut none,
                 };
-                project_strain_limits(&mut st, &set, &mut ls, &k, &mut scr_s);
+                project_strain_limits(
+                    &mut st,
+                    &set,
+                    &mut ls,
+                    &k,
+                    &mut scr_s,
+                    &mut full_sweep(&mut sl_s),
+                );
                 black_box(xs.as_mut_ptr());
             },
             || {
@@ -903,7 +926,14 @@ fn bench_size(c: &mut Criterion, size: &Size) {
                     w: &mesh.w,
                     imp: &mut none,
                 };
-                project_strain_limits_x8(&mut st, &set, &mut lv, &k, &mut scr_v);
+                project_strain_limits_x8(
+                    &mut st,
+                    &set,
+                    &mut lv,
+                    &k,
+                    &mut scr_v,
+                    &mut full_sweep(&mut sl_v),
+                );
                 black_box(xv.as_mut_ptr());
             },
         );
@@ -1071,3 +1101,14 @@ criterion_group! {
     targets = bench_kernels
 }
 criterion_main!(benches);
+
+/// Slack bookkeeping of a sweep that records and skips nothing (the full kernel).
+fn full_sweep(slack: &mut [f32]) -> Slack<'_> {
+    Slack {
+        reference: &[],
+        slack,
+        record: true,
+        moved: 0.0,
+        eps: 0.0,
+    }
+}

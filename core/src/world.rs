@@ -302,6 +302,15 @@ impl World {
         Ok(())
     }
 
+    /// Switch the exact shortcuts of the step on (the default) or off: skipping the
+    /// strain-limit blocks that cannot be active and leaving primitives far from every
+    /// other body out of the broad phase. Neither changes a result; switching them off
+    /// only makes the step slower, so that a test or a user can check that.
+    pub fn set_shortcuts(&mut self, on: bool) {
+        self.sys.no_strain_skip = !on;
+        self.sys.no_group_culling = !on;
+    }
+
     /// Whether the world is asleep.
     #[must_use]
     pub fn is_asleep(&self) -> bool {

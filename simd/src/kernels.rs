@@ -748,6 +748,8 @@ pub struct StrainOut {
     imp: [[f32; 3]; 8],
     lam: [f32; 8],
     active: [bool; 8],
+    /// Least slack of the block's limits (see [`project_strain_limits`]).
+    slack: f32,
 }
 
 #[inline(always)]
@@ -777,6 +779,13 @@ fn strain_compute<L: Lanes>(
     let upper = L::or(hi.lt(l), lam.lt(zero));
     let lower = L::or(l.lt(lo), zero.lt(lam));
     let active = L::and(L::splat(f32::MIN_POSITIVE).lt(l), L::or(upper, lower));
+    // Slack: how far the edge is inside its band (−∞ when active or holding a
+    // multiplier); a minimum, so exact and the same in any order.
+    let band = (hi - l).min_(l - lo);
+    let slack = L::select(L::or(upper, lower), L::splat(f32::NEG_INFINITY), band).to_lanes();
+    for &v in &slack[..count] {
+        out.slack = out.slack.min(v);
+    }
     if !L::any(active) {
         out.active[lane0..lane0 + count].fill(false);
         return;
@@ -840,6 +849,8 @@ fn strain_block<L: Lanes>(
 }
 
 #[inline(always)]
+/// Write a computed block back; returns the largest squared distance from
+/// `reference` of a node it moved (0 when it moved none).
 fn strain_write(
     out: &StrainOut,
     st: &mut ProjectState<'_>,
@@ -847,8 +858,18 @@ fn strain_write(
     lambdas: &mut [f32],
     start: usize,
     count: usize,
-) {
+    reference: &[f32],
+) -> f32 {
     let record = !st.imp.is_empty();
+    let mut moved = 0.0_f32;
+    let mut dist2 = |i: usize, p: &[f32; 3]| {
+        let d = [
+            p[0] - reference[3 * i],
+            p[1] - reference[3 * i + 1],
+            p[2] - reference[3 * i + 2],
+        ];
+        moved = moved.max(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+    };
     for q in 0..count {
         if !out.active[q] {
             continue;
@@ -857,9 +878,15 @@ fn strain_write(
         lambdas[start + q] = out.lam[q];
         if st.w[i] > 0.0 {
             st.x[3 * i..3 * i + 3].copy_from_slice(&out.xi[q]);
+            if !reference.is_empty() {
+                dist2(i, &out.xi[q]);
+            }
         }
         if st.w[j] > 0.0 {
             st.x[3 * j..3 * j + 3].copy_from_slice(&out.xj[q]);
+            if !reference.is_empty() {
+                dist2(j, &out.xj[q]);
+            }
         }
         if record {
             for (c, dc) in out.imp[q].iter().enumerate() {
@@ -868,6 +895,26 @@ fn strain_write(
             }
         }
     }
+    moved
+}
+
+/// The per-block slack bookkeeping of a strain-limit sweep (see
+/// [`project_strain_limits`]).
+#[derive(Debug)]
+pub struct Slack<'a> {
+    /// Positions at the substep's first sweep (packed), the reference all moves are
+    /// measured from.
+    pub reference: &'a [f32],
+    /// One entry per limit; a block's entry (at its first limit) holds a lower bound of
+    /// its slack at the reference positions.
+    pub slack: &'a mut [f32],
+    /// Record the slacks (the first sweep) rather than skip by them.
+    pub record: bool,
+    /// Farthest any node is from the reference at the sweep's start (m): 0 for the
+    /// first sweep; the sweep keeps it up to date as it moves nodes.
+    pub moved: f32,
+    /// Rounding margin (m) added to every skip test.
+    pub eps: f32,
 }
 
 fn project_strain_limits_impl<L: Lanes>(
@@ -876,15 +923,31 @@ fn project_strain_limits_impl<L: Lanes>(
     lambdas: &mut [f32],
     k: &SubstepConstants,
     scratch: &mut Vec<StrainOut>,
+    sl: &mut Slack<'_>,
 ) {
     use rayon::prelude::*;
     let record = !st.imp.is_empty();
+    let fresh = StrainOut {
+        slack: f32::INFINITY,
+        ..StrainOut::default()
+    };
+    let reference = sl.reference;
     for (ci, c) in set.colours.windows(2).enumerate() {
         let (lo, hi) = (c[0] as usize, c[1] as usize);
-        let mut out = StrainOut::default();
+        // Within a colour no block moves another's nodes: the bound at the colour's
+        // start holds for all of its blocks.
+        let bound = 2.0 * sl.moved + sl.eps;
+        let skip = |slack: &[f32], start: usize| !sl.record && slack[start] > bound;
+        let mut moved2 = sl.moved * sl.moved;
         if ci >= set.serial_from {
-            // The overflow colour may share nodes: one constraint at a time.
+            // The overflow colour may share nodes: one constraint at a time, the bound
+            // kept up to date after each.
             for start in lo..hi {
+                let bound = 2.0 * moved2.sqrt() + sl.eps;
+                if !sl.record && sl.slack[start] > bound {
+                    continue;
+                }
+                let mut out = fresh;
                 let ro = ReadState {
                     x: st.x,
                     x_prev: st.x_prev,
@@ -892,14 +955,19 @@ fn project_strain_limits_impl<L: Lanes>(
                     record,
                 };
                 strain_block::<f32>(&ro, set, lambdas, k, start, 1, &mut out);
-                strain_write(&out, st, set, lambdas, start, 1);
+                let m = strain_write(&out, st, set, lambdas, start, 1, reference);
+                if sl.record {
+                    sl.slack[start] = out.slack - 2.0 * moved2.sqrt();
+                }
+                moved2 = moved2.max(m);
             }
+            sl.moved = moved2.sqrt();
             continue;
         }
         if hi - lo >= PARALLEL_COLOUR {
             let blocks = (hi - lo).div_ceil(8);
             if scratch.len() < blocks {
-                scratch.resize(blocks, StrainOut::default());
+                scratch.resize(blocks, fresh);
             }
             let ro = ReadState {
                 x: st.x,
@@ -908,48 +976,81 @@ fn project_strain_limits_impl<L: Lanes>(
                 record,
             };
             let lam: &[f32] = lambdas;
+            let slk: &[f32] = sl.slack;
             scratch[..blocks]
                 .par_iter_mut()
                 .with_min_len(16)
                 .enumerate()
                 .for_each(|(b, out)| {
                     let start = lo + 8 * b;
-                    strain_block::<L>(&ro, set, lam, k, start, 8.min(hi - start), out);
+                    *out = fresh;
+                    if !skip(slk, start) {
+                        strain_block::<L>(&ro, set, lam, k, start, 8.min(hi - start), out);
+                    }
                 });
             for (b, out) in scratch[..blocks].iter().enumerate() {
                 let start = lo + 8 * b;
-                strain_write(out, st, set, lambdas, start, 8.min(hi - start));
+                if skip(sl.slack, start) {
+                    continue;
+                }
+                let m = strain_write(out, st, set, lambdas, start, 8.min(hi - start), reference);
+                if sl.record {
+                    sl.slack[start] = out.slack - 2.0 * sl.moved;
+                }
+                moved2 = moved2.max(m);
             }
+            sl.moved = moved2.sqrt();
             continue;
         }
         let mut start = lo;
         while start < hi {
             let count = 8.min(hi - start);
-            let ro = ReadState {
-                x: st.x,
-                x_prev: st.x_prev,
-                w: st.w,
-                record,
-            };
-            strain_block::<L>(&ro, set, lambdas, k, start, count, &mut out);
-            strain_write(&out, st, set, lambdas, start, count);
+            if !skip(sl.slack, start) {
+                let mut out = fresh;
+                let ro = ReadState {
+                    x: st.x,
+                    x_prev: st.x_prev,
+                    w: st.w,
+                    record,
+                };
+                strain_block::<L>(&ro, set, lambdas, k, start, count, &mut out);
+                let m = strain_write(&out, st, set, lambdas, start, count, reference);
+                if sl.record {
+                    sl.slack[start] = out.slack - 2.0 * sl.moved;
+                }
+                moved2 = moved2.max(m);
+            }
             start += count;
         }
+        sl.moved = moved2.sqrt();
     }
 }
 
 /// One Gauss–Seidel sweep of strain limits (unilateral bounds on edge length, the
 /// multiplier clamped to its sign; the maths is in the core crate's
 /// `constraints::strain_limit`) in colour order; `scratch` as for [`project_tets`].
-/// The scalar twin.
+///
+/// The limits are taken in blocks of eight (fewer at the end of a colour). A block's
+/// *slack* is how far its limits' lengths are inside their bands,
+/// `min(l_max − l, l − l_min)` over the block, or `−∞` if one of them is active or
+/// holds a multiplier. The recording sweep (the substep's first) projects every
+/// block and stores, for each, its slack less twice the farthest any node had then
+/// moved from the reference positions — a lower bound of its slack at the reference.
+/// An edge's length changes by at most the sum of its two nodes' moves, so in a later
+/// sweep a block whose bound exceeds twice the farthest move so far (plus the rounding
+/// margin) cannot hold an active limit and is skipped: exactly the result of
+/// projecting it. The sweep tracks the farthest move as it writes (colour by colour;
+/// within a colour no block moves another's nodes), so the skips do not depend on the
+/// width or the thread split. The scalar twin.
 pub fn project_strain_limits(
     st: &mut ProjectState<'_>,
     set: &StrainSet<'_>,
     lambdas: &mut [f32],
     k: &SubstepConstants,
     scratch: &mut Vec<StrainOut>,
+    slack: &mut Slack<'_>,
 ) {
-    project_strain_limits_impl::<f32>(st, set, lambdas, k, scratch);
+    project_strain_limits_impl::<f32>(st, set, lambdas, k, scratch, slack);
 }
 
 /// Eight-lane twin of [`project_strain_limits`] (bit-identical).
@@ -959,8 +1060,9 @@ pub fn project_strain_limits_x8(
     lambdas: &mut [f32],
     k: &SubstepConstants,
     scratch: &mut Vec<StrainOut>,
+    slack: &mut Slack<'_>,
 ) {
-    project_strain_limits_impl::<f32x8>(st, set, lambdas, k, scratch);
+    project_strain_limits_impl::<f32x8>(st, set, lambdas, k, scratch, slack);
 }
 
 /// Greedy colouring of elements so that no two elements of a colour share a node.

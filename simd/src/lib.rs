@@ -33,7 +33,7 @@ pub use kernels::{
     dashpot_per_spring, dashpot_per_spring_x8, dashpot_setup_lanes, dashpot_setup_x8,
     gather_per_node, project_strain_limits, project_strain_limits_x8, project_tets,
     project_tets_x8, spring_forces_per_spring, spring_forces_per_spring_x8, Colouring,
-    NodeAdjacency, ProjectState, StrainOut, StrainSet, TetOut, TetSet, PARALLEL_COLOUR,
+    NodeAdjacency, ProjectState, Slack, StrainOut, StrainSet, TetOut, TetSet, PARALLEL_COLOUR,
 };
 pub use lanes::Lanes;
 

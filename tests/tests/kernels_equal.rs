@@ -114,16 +114,30 @@ proptest! {
         let set = k::StrainSet { a: &a, b: &b, rest: &rest, max_stretch: &smax,
                                  max_compression: &smin, alpha: &alpha, beta: &beta,
                                  colours: &col.colours, serial_from: col.serial_from };
-        let run = |simd: bool| {
+        // Three sweeps as in a substep: the first records the blocks' slacks, the
+        // others skip by them (or, with `skip` off, record again and skip nothing).
+        let run = |simd: bool, skip: bool| {
             let (mut xx, mut imp, mut lam) = (x.clone(), vec![0.0f32; if record { 48 } else { 0 }], vec![0.0f32; m]);
-            for _ in 0..3 {
+            let mut slack = vec![0.0f32; m];
+            let reference = x.clone();
+            for sweep in 0..3 {
+                let moved = (0..16)
+                    .map(|i| (0..3).map(|c| (xx[3 * i + c] - reference[3 * i + c]).powi(2)).sum::<f32>())
+                    .fold(0.0f32, f32::max)
+                    .sqrt();
+                let first = sweep == 0 || !skip;
+                let mut sl = k::Slack { reference: &reference, slack: &mut slack, record: first,
+                                        moved: if first { 0.0 } else { moved }, eps: 1e-7 };
                 let mut st = k::ProjectState { x: &mut xx, x_prev: &xp, w: &w, imp: &mut imp };
-                if simd { k::project_strain_limits_x8(&mut st, &set, &mut lam, &cst, &mut Vec::new()) }
-                else { k::project_strain_limits(&mut st, &set, &mut lam, &cst, &mut Vec::new()) }
+                if simd { k::project_strain_limits_x8(&mut st, &set, &mut lam, &cst, &mut Vec::new(), &mut sl) }
+                else { k::project_strain_limits(&mut st, &set, &mut lam, &cst, &mut Vec::new(), &mut sl) }
             }
             (bits(&xx), bits(&imp), bits(&lam))
         };
-        prop_assert_eq!(run(false), run(true));
+        let reference = run(false, false);
+        prop_assert_eq!(&reference, &run(true, false));
+        prop_assert_eq!(&reference, &run(false, true));
+        prop_assert_eq!(&reference, &run(true, true));
     }
 
     #[test]
@@ -301,5 +315,28 @@ fn bit_identical_for_one_and_two_threads() {
                 "{threads} threads, {kernels:?}"
             );
         }
+    }
+}
+
+/// The step's exact shortcuts (skipping strain-limit blocks that cannot be active,
+/// broad-phase group culling) change no bit of a cholecystectomy run: grasp, drag and
+/// the organs pressed together included.
+#[test]
+fn shortcuts_are_exact() {
+    let run = |on: bool| {
+        let mut s = viscera::scenes::DefaultScene::new();
+        s.world.set_shortcuts(on);
+        for f in 0..240 {
+            s.drive((f + 1) as f64 / 60.0);
+            s.world.step();
+        }
+        s.world.positions().to_vec()
+    };
+    let (a, b) = (run(true), run(false));
+    for (p, q) in a.iter().zip(&b) {
+        assert_eq!(
+            p.to_array().map(f32::to_bits),
+            q.to_array().map(f32::to_bits)
+        );
     }
 }

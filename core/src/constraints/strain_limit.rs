@@ -38,6 +38,11 @@ pub struct StrainLimits {
     pub colours: Vec<u32>,
     /// Blocks of a colour computed in parallel (scratch).
     pub scratch: Vec<viscera_simd::StrainOut>,
+    /// Slack of each block of eight recorded by the first sweep of a substep (see
+    /// [`viscera_simd::project_strain_limits`]); one entry per limit.
+    pub slack: Vec<f32>,
+    /// Longest upper bound `(1 + s⁺) l0` of any limit (m), set by [`Self::colour`].
+    pub max_length: f32,
     /// First colour whose limits may share nodes (projected one at a time).
     pub serial_from: usize,
 }
@@ -103,6 +108,12 @@ impl StrainLimits {
         self.lambdas = permf(&self.lambdas);
         self.colours = c.colours;
         self.serial_from = c.serial_from;
+        self.max_length = self
+            .rest_lengths
+            .iter()
+            .zip(&self.max_stretch)
+            .map(|(&l0, &s)| (1.0 + s) * l0)
+            .fold(0.0, f32::max);
     }
 
     /// Number of colours (after [`Self::colour`]).
@@ -113,6 +124,12 @@ impl StrainLimits {
 
     /// One Gauss–Seidel sweep over all limits, colour by colour (an uncoloured set is
     /// swept one limit at a time in storage order).
+    ///
+    /// `reference` holds the positions at the substep's first sweep (`first`): that
+    /// sweep records each block's slack, later ones skip — exactly — the blocks that
+    /// cannot have become active since (see [`viscera_simd::project_strain_limits`]).
+    /// An empty `reference` records and skips nothing.
+    #[allow(clippy::too_many_arguments)]
     pub fn project(
         &mut self,
         x: &mut [Vec3],
@@ -121,6 +138,8 @@ impl StrainLimits {
         ctx: &SubstepCtx,
         imp: &mut [Vec3],
         kernels: crate::Kernels,
+        reference: &[Vec3],
+        first: bool,
     ) {
         let whole = [0, self.len() as u32];
         let coloured = self.colours.last().map(|&c| c as usize) == Some(self.len());
@@ -135,6 +154,16 @@ impl StrainLimits {
             colours: if coloured { &self.colours } else { &whole },
             serial_from: if coloured { self.serial_from } else { 0 },
         };
+        let use_slack = !reference.is_empty();
+        let moved = if first || !use_slack {
+            0.0
+        } else {
+            x.iter()
+                .zip(reference)
+                .map(|(a, b)| (*a - *b).length_squared())
+                .fold(0.0_f32, f32::max)
+                .sqrt()
+        };
         let mut st = viscera_simd::ProjectState {
             x: bytemuck::cast_slice_mut(x),
             x_prev: bytemuck::cast_slice(x_prev),
@@ -142,6 +171,15 @@ impl StrainLimits {
             imp: bytemuck::cast_slice_mut(imp),
         };
         let k = ctx.constants();
+        self.slack.resize(self.a.len(), f32::NEG_INFINITY);
+        let mut sl = viscera_simd::Slack {
+            reference: bytemuck::cast_slice(reference),
+            slack: &mut self.slack,
+            // Without a reference every sweep records (so nothing is ever skipped).
+            record: first || !use_slack,
+            moved,
+            eps: 1e-6 * self.max_length,
+        };
         match kernels {
             crate::Kernels::Scalar => {
                 viscera_simd::project_strain_limits(
@@ -150,6 +188,7 @@ impl StrainLimits {
                     &mut self.lambdas,
                     &k,
                     &mut self.scratch,
+                    &mut sl,
                 );
             }
             crate::Kernels::Simd => {
@@ -159,6 +198,7 @@ impl StrainLimits {
                     &mut self.lambdas,
                     &k,
                     &mut self.scratch,
+                    &mut sl,
                 );
             }
         }

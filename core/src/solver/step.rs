@@ -104,6 +104,9 @@ pub struct System {
     pub triangle_boxes: Vec<Aabb>,
     /// Box of each collision group's primitives (broad-phase scratch).
     pub group_boxes: Vec<Aabb>,
+    /// Switch off the exact skipping of strain-limit blocks that cannot be active (it
+    /// never changes a result; the switch exists so a test can show that).
+    pub no_strain_skip: bool,
     /// Switch off the broad phase's group culling (it never changes the pairs found;
     /// the switch exists so a test can show that).
     pub no_group_culling: bool,
@@ -323,7 +326,15 @@ impl System {
             let last_it = settings.iterations.saturating_sub(1);
             for it in 0..settings.iterations {
                 if plan.strain_limits {
-                    self.strain_limits.project(x, xp, w, &ctx, imp, kernels);
+                    // The first sweep records each block's slack; later ones skip,
+                    // exactly, the blocks that cannot have become active.
+                    let reference: &[Vec3] = if self.no_strain_skip {
+                        &[]
+                    } else {
+                        &self.predicted
+                    };
+                    self.strain_limits
+                        .project(x, xp, w, &ctx, imp, kernels, reference, it == 0);
                 }
                 if plan.tet_volumes {
                     self.tet_volumes.project(x, xp, w, &ctx, imp, kernels);
