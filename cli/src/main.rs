@@ -329,6 +329,7 @@ fn run(opts: &RunOptions<'_>) -> ExitCode {
     let mut ms = Vec::with_capacity(frames);
     let mut max_volume_error = 0.0_f64;
     let mut max_penetration = 0.0_f32;
+    let mut dashpot_iterations = 0_usize;
     let mut phases: Vec<PhaseStats> = phase_list.iter().map(|_| PhaseStats::default()).collect();
     for _ in 0..frames {
         let t = scene.world().time() + f64::from(scene.world().settings().frame_dt);
@@ -338,6 +339,7 @@ fn run(opts: &RunOptions<'_>) -> ExitCode {
         let total = start.elapsed().as_secs_f64() * 1e3;
         ms.push(total);
         let world = scene.world();
+        dashpot_iterations += world.system().dashpot.last_iterations;
         let stats = world.contact_stats();
         max_penetration = max_penetration.max(stats.max_penetration);
         let half = 0.5 * f64::from(world.settings().frame_dt);
@@ -430,6 +432,7 @@ fn run(opts: &RunOptions<'_>) -> ExitCode {
             "max_volume_error": max_volume_error,
             "phases": phase_json,
             "max_penetration": max_penetration,
+            "dashpot_iterations": dashpot_iterations as f64 / frames.max(1) as f64,
             "collision_primitives": {
                 "spheres": sys.colliders.sphere_nodes.len(),
                 "triangles": sys.colliders.triangles.len(),
