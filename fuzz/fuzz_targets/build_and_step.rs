@@ -63,7 +63,7 @@ use libfuzzer_sys::fuzz_target;
 use viscera::geometry::procedural::{box_tets, icosphere};
 use viscera::geometry::{TetMesh, TriMesh};
 use viscera::glam::Vec3;
-use viscera::{BodyId, Dashpot, Material, SceneBuilder, SolverSettings, StrainLimit};
+use viscera::{BodyId, Dashpot, Kernels, Material, SceneBuilder, SolverSettings, StrainLimit};
 
 struct Input<'a> {
     bytes: &'a [u8],
@@ -349,12 +349,18 @@ fn decode(inp: &mut Input<'_>) -> (SceneBuilder, usize) {
         } else {
             Dashpot::Implicit
         };
+        let kernels = if inp.byte() & 1 == 0 {
+            Kernels::Simd
+        } else {
+            Kernels::Scalar
+        };
         s.settings(SolverSettings {
             frame_dt,
             substeps,
             iterations,
             gravity,
             dashpot,
+            kernels,
         });
     }
     let frames = usize::from(inp.byte() % 6);
