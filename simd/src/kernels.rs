@@ -1230,7 +1230,35 @@ pub fn predict_velocities_lanes(
     g3: &[f32],
     dt: f32,
 ) {
-    predict_velocities_impl::<f32>(v, f, keep, w3, g3, dt);
+    predict_velocities_par::<f32>(v, f, keep, w3, g3, dt);
+}
+
+/// Elementwise, so split in fixed blocks across the pool when long (same bits).
+fn predict_velocities_par<L: Lanes>(
+    v: &mut [f32],
+    f: &[f32],
+    keep: &[f32],
+    w3: &[f32],
+    g3: &[f32],
+    dt: f32,
+) {
+    use rayon::prelude::*;
+    let b = 3 * PARALLEL_BLOCK;
+    if v.len() >= 3 * PARALLEL_ARRAY {
+        v.par_chunks_mut(b).enumerate().for_each(|(k, vc)| {
+            let r = k * b..k * b + vc.len();
+            predict_velocities_impl::<L>(
+                vc,
+                &f[r.clone()],
+                &keep[r.clone()],
+                &w3[r.clone()],
+                &g3[r],
+                dt,
+            );
+        });
+    } else {
+        predict_velocities_impl::<L>(v, f, keep, w3, g3, dt);
+    }
 }
 
 /// Eight-lane twin of [`predict_velocities_lanes`] (bit-identical).
@@ -1242,7 +1270,7 @@ pub fn predict_velocities_x8(
     g3: &[f32],
     dt: f32,
 ) {
-    predict_velocities_impl::<f32x8>(v, f, keep, w3, g3, dt);
+    predict_velocities_par::<f32x8>(v, f, keep, w3, g3, dt);
 }
 
 fn predict_positions_impl<L: Lanes>(
@@ -1268,12 +1296,34 @@ fn predict_positions_impl<L: Lanes>(
 /// Position prediction `x_prev ← x`, `x ← x + dt v` on movable nodes (`w3 > 0`); the
 /// same numbers as [`crate::predict_positions`]. The scalar twin.
 pub fn predict_positions_lanes(x: &mut [f32], x_prev: &mut [f32], v: &[f32], w3: &[f32], dt: f32) {
-    predict_positions_impl::<f32>(x, x_prev, v, w3, dt);
+    predict_positions_par::<f32>(x, x_prev, v, w3, dt);
+}
+
+fn predict_positions_par<L: Lanes>(
+    x: &mut [f32],
+    x_prev: &mut [f32],
+    v: &[f32],
+    w3: &[f32],
+    dt: f32,
+) {
+    use rayon::prelude::*;
+    let b = 3 * PARALLEL_BLOCK;
+    if x.len() >= 3 * PARALLEL_ARRAY {
+        x.par_chunks_mut(b)
+            .zip(x_prev.par_chunks_mut(b))
+            .enumerate()
+            .for_each(|(k, (xc, pc))| {
+                let r = k * b..k * b + xc.len();
+                predict_positions_impl::<L>(xc, pc, &v[r.clone()], &w3[r], dt);
+            });
+    } else {
+        predict_positions_impl::<L>(x, x_prev, v, w3, dt);
+    }
 }
 
 /// Eight-lane twin of [`predict_positions_lanes`] (bit-identical).
 pub fn predict_positions_x8(x: &mut [f32], x_prev: &mut [f32], v: &[f32], w3: &[f32], dt: f32) {
-    predict_positions_impl::<f32x8>(x, x_prev, v, w3, dt);
+    predict_positions_par::<f32x8>(x, x_prev, v, w3, dt);
 }
 
 fn update_velocities_impl<L: Lanes>(
@@ -1313,7 +1363,34 @@ pub fn update_velocities_lanes(
     v: &mut [f32],
     dt: f32,
 ) {
-    update_velocities_impl::<f32>(x, x_prev, x_pred, w3, v, dt);
+    update_velocities_par::<f32>(x, x_prev, x_pred, w3, v, dt);
+}
+
+fn update_velocities_par<L: Lanes>(
+    x: &[f32],
+    x_prev: &[f32],
+    x_pred: &[f32],
+    w3: &[f32],
+    v: &mut [f32],
+    dt: f32,
+) {
+    use rayon::prelude::*;
+    let b = 3 * PARALLEL_BLOCK;
+    if v.len() >= 3 * PARALLEL_ARRAY {
+        v.par_chunks_mut(b).enumerate().for_each(|(k, vc)| {
+            let r = k * b..k * b + vc.len();
+            update_velocities_impl::<L>(
+                &x[r.clone()],
+                &x_prev[r.clone()],
+                &x_pred[r.clone()],
+                &w3[r],
+                vc,
+                dt,
+            );
+        });
+    } else {
+        update_velocities_impl::<L>(x, x_prev, x_pred, w3, v, dt);
+    }
 }
 
 /// Eight-lane twin of [`update_velocities_lanes`] (bit-identical).
@@ -1325,5 +1402,5 @@ pub fn update_velocities_x8(
     v: &mut [f32],
     dt: f32,
 ) {
-    update_velocities_impl::<f32x8>(x, x_prev, x_pred, w3, v, dt);
+    update_velocities_par::<f32x8>(x, x_prev, x_pred, w3, v, dt);
 }

@@ -158,11 +158,25 @@ impl StrainLimits {
         let moved = if first || !use_slack {
             0.0
         } else {
-            x.iter()
-                .zip(reference)
-                .map(|(a, b)| (*a - *b).length_squared())
-                .fold(0.0_f32, f32::max)
-                .sqrt()
+            // A maximum is exact in any order, so the parallel reduction gives the same
+            // bits as the serial one.
+            let far = |x: &[Vec3], r: &[Vec3]| {
+                x.iter()
+                    .zip(r)
+                    .map(|(a, b)| (*a - *b).length_squared())
+                    .fold(0.0_f32, f32::max)
+            };
+            let block = viscera_simd::kernels::PARALLEL_BLOCK;
+            if x.len() >= viscera_simd::kernels::PARALLEL_ARRAY {
+                use rayon::prelude::*;
+                x.par_chunks(block)
+                    .zip(reference.par_chunks(block))
+                    .map(|(a, b)| far(a, b))
+                    .reduce(|| 0.0, f32::max)
+                    .sqrt()
+            } else {
+                far(x, reference).sqrt()
+            }
         };
         let mut st = viscera_simd::ProjectState {
             x: bytemuck::cast_slice_mut(x),

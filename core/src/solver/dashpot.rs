@@ -320,24 +320,48 @@ pub fn solve(
     let n = w.len();
     let m = springs.a.len();
     let (sa, sb) = (springs.a, springs.b);
-    for (k, (d, c)) in s.dir[..m].iter_mut().zip(&mut s.coef[..m]).enumerate() {
-        let e = Vec3A::from(x[sb[k] as usize] - x[sa[k] as usize]);
-        let l = e.length();
-        if springs.b1[k] > 0.0 && l > f32::MIN_POSITIVE {
-            *d = e / l;
-            *c = dt * springs.b1[k];
-        } else {
-            *d = Vec3A::ZERO;
-            *c = 0.0;
+    use rayon::prelude::*;
+    let par = viscera_simd::kernels::PARALLEL_ARRAY;
+    // Directions and weights, block by block (in parallel when long).
+    let setup = |lo: usize, dir: &mut [Vec3A], coef: &mut [f32]| {
+        for (k, (d, c)) in dir.iter_mut().zip(coef.iter_mut()).enumerate() {
+            let k = lo + k;
+            let e = Vec3A::from(x[sb[k] as usize] - x[sa[k] as usize]);
+            let l = e.length();
+            if springs.b1[k] > 0.0 && l > f32::MIN_POSITIVE {
+                *d = e / l;
+                *c = dt * springs.b1[k];
+            } else {
+                *d = Vec3A::ZERO;
+                *c = 0.0;
+            }
         }
+    };
+    if m >= par {
+        s.dir[..m]
+            .par_chunks_mut(NODE_BLOCK)
+            .zip(s.coef[..m].par_chunks_mut(NODE_BLOCK))
+            .enumerate()
+            .for_each(|(b, (d, c))| setup(b * NODE_BLOCK, d, c));
+    } else {
+        setup(0, &mut s.dir[..m], &mut s.coef[..m]);
     }
-    for (u, (vn, (vi, d))) in s.u[..n]
-        .iter_mut()
-        .zip(s.vn[..n].iter_mut().zip(v.iter().zip(&s.delta)))
-    {
-        *vn = Vec3A::from(*vi);
-        // u₀ = vⁿ + δ (δ is 0 on fixed nodes).
-        *u = *vn + *d;
+    // u₀ = vⁿ + δ (δ is 0 on fixed nodes).
+    let start = |u: &mut [Vec3A], vn: &mut [Vec3A], vi: &[Vec3], d: &[Vec3A]| {
+        for (u, (vn, (vi, d))) in u.iter_mut().zip(vn.iter_mut().zip(vi.iter().zip(d))) {
+            *vn = Vec3A::from(*vi);
+            *u = *vn + *d;
+        }
+    };
+    if n >= par {
+        s.u[..n]
+            .par_chunks_mut(NODE_BLOCK)
+            .zip(s.vn[..n].par_chunks_mut(NODE_BLOCK))
+            .zip(v[..n].par_chunks(NODE_BLOCK))
+            .zip(s.delta[..n].par_chunks(NODE_BLOCK))
+            .for_each(|(((u, vn), vi), d)| start(u, vn, vi, d));
+    } else {
+        start(&mut s.u[..n], &mut s.vn[..n], &v[..n], &s.delta[..n]);
     }
     let blocks = n.div_ceil(NODE_BLOCK).max(1);
     let mut arr = NodeArrays {
@@ -454,13 +478,31 @@ pub fn solve(
         });
         it += 1;
     }
-    for i in 0..n {
-        if w[i] > 0.0 {
-            s.delta[i] = s.u[i] - s.vn[i];
-            v[i] = Vec3::from(s.u[i]);
-        } else {
-            s.delta[i] = Vec3A::ZERO;
+    let finish = |lo: usize, delta: &mut [Vec3A], v: &mut [Vec3], u: &[Vec3A], vn: &[Vec3A]| {
+        for (k, ((d, vi), (u, vn))) in delta
+            .iter_mut()
+            .zip(v.iter_mut())
+            .zip(u.iter().zip(vn))
+            .enumerate()
+        {
+            if w[lo + k] > 0.0 {
+                *d = *u - *vn;
+                *vi = Vec3::from(*u);
+            } else {
+                *d = Vec3A::ZERO;
+            }
         }
+    };
+    if n >= par {
+        s.delta[..n]
+            .par_chunks_mut(NODE_BLOCK)
+            .zip(v[..n].par_chunks_mut(NODE_BLOCK))
+            .zip(s.u[..n].par_chunks(NODE_BLOCK))
+            .zip(s.vn[..n].par_chunks(NODE_BLOCK))
+            .enumerate()
+            .for_each(|(b, (((d, vi), u), vn))| finish(b * NODE_BLOCK, d, vi, u, vn));
+    } else {
+        finish(0, &mut s.delta[..n], &mut v[..n], &s.u[..n], &s.vn[..n]);
     }
     s.last_iterations = it;
 }
