@@ -485,7 +485,7 @@ fn xpbd_delta_lanes<L: Lanes>(c: L, lambda: L, wgrad2: L, at: L, gamma: L, gdx: 
 
 /// A block of up to eight projected tets: the corners' new positions, the impulse
 /// increments `∇C Δλ` and the new multipliers, lane by lane, computed from the
-/// positions at the block's start and written back by [`tet_write`].
+/// positions at the block's start and written back afterwards.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct TetOut {
     x: [[[f32; 3]; 8]; 4],
