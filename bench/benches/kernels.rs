@@ -41,7 +41,6 @@ use std::hint::black_box;
 use std::time::Duration;
 use viscera_simd::kernels::PARALLEL_ARRAY;
 use viscera_simd::{
-    dashpot_per_spring, dashpot_per_spring_x8, dashpot_setup_lanes, dashpot_setup_x8,
     gather_per_node, project_strain_limits, project_strain_limits_x8, project_tets,
     project_tets_x8, spring_forces_per_spring, spring_forces_per_spring_x8, Colouring,
     NodeAdjacency, ProjectState, Slack, SpringParams, StrainOut, StrainSet, SubstepConstants,
@@ -478,32 +477,6 @@ fn costs(n: usize, m: usize, t: usize) -> Vec<Cost> {
             div: 4.0,
             sqrt: 2.0,
         },
-        // a, b 8; b1 4; x_a, x_b 24 | dirs 12, coef 4.
-        // d 3, |d|² 5, √ 1, 1/l 1÷, d/l 3, dt b1 1.
-        Cost {
-            name: "dashpot_setup",
-            elements: m,
-            unit: "spring",
-            touched: 52.0,
-            read: 12.0 + 12.0 * per_m,
-            write: 16.0,
-            flops: 14.0,
-            div: 1.0,
-            sqrt: 1.0,
-        },
-        // a, b 8; dirs 12; coef 4; u_a, u_b 24 | out 12.
-        // u_b − u_a 3, · n 5, × c 1, q n 3.
-        Cost {
-            name: "dashpot_apply",
-            elements: m,
-            unit: "spring",
-            touched: 60.0,
-            read: 24.0 + 12.0 * per_m,
-            write: 12.0,
-            flops: 12.0,
-            div: 0.0,
-            sqrt: 0.0,
-        },
         // Per node: offsets 8, per entry (2 m / n of them) the entry 4 and the
         // spring's share 12 | out 12. 3 adds per entry, 6 at the end.
         Cost {
@@ -740,47 +713,7 @@ fn bench_size(c: &mut Criterion, size: &Size) {
     );
     let per_spring = out_s.clone();
 
-    // Dashpot setup.
-    let (mut dirs_s, mut coef_s) = (vec![0.0f32; 3 * m], vec![0.0f32; m]);
-    let (mut dirs_v, mut coef_v) = (vec![0.0f32; 3 * m], vec![0.0f32; m]);
-    dashpot_setup_lanes(&mesh.x, &p, DT, &mut dirs_s, &mut coef_s);
-    dashpot_setup_x8(&mesh.x, &p, DT, &mut dirs_v, &mut coef_v);
-    assert_eq!(bits(&dirs_s), bits(&dirs_v), "dashpot_setup twins differ");
-    assert_eq!(bits(&coef_s), bits(&coef_v), "dashpot_setup twins differ");
-    twin(
-        c,
-        "dashpot_setup",
-        size,
-        m,
-        || {
-            dashpot_setup_lanes(&mesh.x, &p, DT, &mut dirs_s, &mut coef_s);
-            black_box((dirs_s.as_mut_ptr(), coef_s.as_mut_ptr()));
-        },
-        || {
-            dashpot_setup_x8(&mesh.x, &p, DT, &mut dirs_v, &mut coef_v);
-            black_box((dirs_v.as_mut_ptr(), coef_v.as_mut_ptr()));
-        },
-    );
-
-    // Dashpot operator per spring, applied to the velocities.
-    dashpot_per_spring(&mesh.a, &mesh.b, &dirs_s, &coef_s, &mesh.v, &mut out_s);
-    dashpot_per_spring_x8(&mesh.a, &mesh.b, &dirs_s, &coef_s, &mesh.v, &mut out_v);
-    assert_eq!(bits(&out_s), bits(&out_v), "dashpot_apply twins differ");
-    twin(
-        c,
-        "dashpot_apply",
-        size,
-        m,
-        || {
-            dashpot_per_spring(&mesh.a, &mesh.b, &dirs_s, &coef_s, &mesh.v, &mut out_s);
-            black_box(out_s.as_mut_ptr());
-        },
-        || {
-            dashpot_per_spring_x8(&mesh.a, &mesh.b, &dirs_s, &coef_s, &mesh.v, &mut out_v);
-            black_box(out_v.as_mut_ptr());
-        },
-    );
-    drop((dirs_s, coef_s, dirs_v, coef_v, out_v));
+    drop(out_v);
 
     // Gather per node (one width only: the scalar sum the engine uses after either twin).
     let mut f = vec![0.0f32; 3 * n];

@@ -17,9 +17,8 @@
 //! order), which is what the scalar twin does.
 //!
 //! # Per-element results gathered per node
-//! Spring forces and the implicit dashpot operator are computed per spring into a
-//! buffer ([`spring_forces_per_spring`], [`dashpot_per_spring`]) and then summed per
-//! node through a [`NodeAdjacency`] (a CSR list of each node's springs) by
+//! Spring forces are computed per spring into a buffer ([`spring_forces_per_spring`])
+//! and then summed per node through a [`NodeAdjacency`] (a CSR list of each node's springs) by
 //! [`gather_per_node`]: no scatter, no atomics, a fixed summation order per node, so
 //! the sums do not depend on how the springs are split into chunks or across threads.
 
@@ -299,143 +298,6 @@ pub fn spring_forces_per_spring_x8(
     out: &mut [f32],
 ) {
     spring_forces_per_spring_impl::<f32x8>(x, v, p, dashpot, out);
-}
-
-fn dashpot_setup_impl<L: Lanes>(
-    x: &[f32],
-    p: &SpringParams<'_>,
-    dt: f32,
-    dirs: &mut [f32],
-    coef: &mut [f32],
-) {
-    let n = p.a.len();
-    let mut start = 0;
-    let zero = L::splat(0.0);
-    while start < n {
-        let count = L::N.min(n - start);
-        let s = |k| lane_index(start, count, k);
-        let xi = V3::<L>::gather(x, |k| p.a[s(k)] as usize);
-        let xj = V3::<L>::gather(x, |k| p.b[s(k)] as usize);
-        let d = xj.minus(xi);
-        let l = d.dot(d).sqrt();
-        let b1 = L::load(p.b1, start, count);
-        let ok = L::and(zero.lt(b1), L::splat(f32::MIN_POSITIVE).lt(l));
-        let inv = L::select(ok, L::splat(1.0) / l, zero);
-        let u = d.scale(inv);
-        let c = L::select(ok, L::splat(dt) * b1, zero);
-        let (ux, uy, uz, cc) = (u.0.to_lanes(), u.1.to_lanes(), u.2.to_lanes(), c.to_lanes());
-        put(&mut dirs[start..], &ux, count);
-        put(&mut dirs[n + start..], &uy, count);
-        put(&mut dirs[2 * n + start..], &uz, count);
-        put(&mut coef[start..], &cc, count);
-        start += count;
-    }
-}
-
-/// The implicit dashpot's operator at positions `x`: per spring its unit direction
-/// `n` (stored by component: `dirs[s]`, `dirs[m + s]`, `dirs[2m + s]` for `m` springs) and weight `coef = dt b1` (0 without dashpot or at zero
-/// length). The scalar twin.
-pub fn dashpot_setup_lanes(
-    x: &[f32],
-    p: &SpringParams<'_>,
-    dt: f32,
-    dirs: &mut [f32],
-    coef: &mut [f32],
-) {
-    dashpot_setup_impl::<f32>(x, p, dt, dirs, coef);
-}
-
-/// Eight-lane twin of [`dashpot_setup_lanes`] (bit-identical).
-pub fn dashpot_setup_x8(
-    x: &[f32],
-    p: &SpringParams<'_>,
-    dt: f32,
-    dirs: &mut [f32],
-    coef: &mut [f32],
-) {
-    dashpot_setup_impl::<f32x8>(x, p, dt, dirs, coef);
-}
-
-fn dashpot_per_spring_impl<L: Lanes>(
-    a: &[u32],
-    b: &[u32],
-    dirs: &[f32],
-    coef: &[f32],
-    u: &[f32],
-    out: &mut [f32],
-) {
-    use rayon::prelude::*;
-    let n = a.len();
-    if n >= PARALLEL_ARRAY {
-        // dirs is stored by component: each block takes its share of all three.
-        out[..3 * n]
-            .par_chunks_mut(3 * PARALLEL_BLOCK)
-            .enumerate()
-            .for_each(|(blk, o)| {
-                let lo = blk * PARALLEL_BLOCK;
-                let hi = lo + o.len() / 3;
-                dashpot_block::<L>(a, b, dirs, coef, u, o, lo, hi);
-            });
-        return;
-    }
-    dashpot_block::<L>(a, b, dirs, coef, u, out, 0, n);
-}
-
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-fn dashpot_block<L: Lanes>(
-    a: &[u32],
-    b: &[u32],
-    dirs: &[f32],
-    coef: &[f32],
-    u: &[f32],
-    out: &mut [f32],
-    lo: usize,
-    hi: usize,
-) {
-    let n = a.len();
-    let mut start = lo;
-    while start < hi {
-        let count = L::N.min(hi - start);
-        let s = |k| lane_index(start, count, k);
-        let ui = V3::<L>::gather(u, |k| a[s(k)] as usize);
-        let uj = V3::<L>::gather(u, |k| b[s(k)] as usize);
-        let dir = V3(
-            L::load(dirs, start, count),
-            L::load(dirs, n + start, count),
-            L::load(dirs, 2 * n + start, count),
-        );
-        let c = L::load(coef, start, count);
-        let q = -(c * uj.minus(ui).dot(dir));
-        store_packed(out, start - lo, count, dir.scale(q));
-        start += count;
-    }
-}
-
-/// The dashpot operator per spring: `out_s = −c ((u_b − u_a) · n) n`, the share of
-/// the spring's first node (the second node's is its negation), for
-/// [`gather_per_node`]. The scalar twin.
-pub fn dashpot_per_spring(
-    a: &[u32],
-    b: &[u32],
-    dirs: &[f32],
-    coef: &[f32],
-    u: &[f32],
-    out: &mut [f32],
-) {
-    dashpot_per_spring_impl::<f32>(a, b, dirs, coef, u, out);
-}
-
-/// Eight-lane twin of [`dashpot_per_spring`] (bit-identical).
-pub fn dashpot_per_spring_x8(
-    a: &[u32],
-    b: &[u32],
-    dirs: &[f32],
-    coef: &[f32],
-    u: &[f32],
-    out: &mut [f32],
-) {
-    dashpot_per_spring_impl::<f32x8>(a, b, dirs, coef, u, out);
 }
 
 /// Tet-volume constraints in colour order, as the kernels read them.

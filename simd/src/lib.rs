@@ -30,7 +30,6 @@ pub mod kernels;
 pub mod lanes;
 
 pub use kernels::{
-    dashpot_per_spring, dashpot_per_spring_x8, dashpot_setup_lanes, dashpot_setup_x8,
     gather_per_node, project_strain_limits, project_strain_limits_x8, project_tets,
     project_tets_x8, spring_forces_per_spring, spring_forces_per_spring_x8, Colouring,
     NodeAdjacency, ProjectState, Slack, StrainOut, StrainSet, TetOut, TetSet, PARALLEL_COLOUR,
@@ -230,50 +229,6 @@ pub fn predict_velocities(v: &mut [f32], w: &[f32], b0: &[f32], f: &[f32], g: [f
                 *vc = *vc * keep + dt * (gc + wi * fc);
             }
         }
-    }
-}
-
-/// Set up the dashpot operator of the implicit dashpot solve at positions `x`: for
-/// every spring its unit direction `n` (packed `x, y, z` into `dirs`) and its weight
-/// `coef = dt b1` (0 for a spring without dashpot or of zero length, which then drops
-/// out of the operator).
-pub fn dashpot_setup(x: &[f32], p: &SpringParams<'_>, dt: f32, dirs: &mut [f32], coef: &mut [f32]) {
-    for s in 0..p.a.len() {
-        let (i, j) = (p.a[s] as usize, p.b[s] as usize);
-        let (xi, xj) = (load3(x, i), load3(x, j));
-        let d = [xj[0] - xi[0], xj[1] - xi[1], xj[2] - xi[2]];
-        let l = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-        let ok = p.b1[s] > 0.0 && l > f32::MIN_POSITIVE;
-        let inv = if ok { 1.0 / l } else { 0.0 };
-        dirs[3 * s] = d[0] * inv;
-        dirs[3 * s + 1] = d[1] * inv;
-        dirs[3 * s + 2] = d[2] * inv;
-        coef[s] = if ok { dt * p.b1[s] } else { 0.0 };
-    }
-}
-
-/// The dashpot operator: `out += D(u)` with, for every spring `(i, j)` of direction
-/// `n` and weight `c` from [`dashpot_setup`],
-///
-/// ```text
-/// ė = (u_j − u_i) · n,   D_i = −c ė n,   D_j = +c ė n
-/// ```
-///
-/// `D` is symmetric and positive semi-definite (`uᵀ D u = Σ c ė² ≥ 0`), so `M + D`
-/// is positive definite.
-pub fn dashpot_apply(a: &[u32], b: &[u32], dirs: &[f32], coef: &[f32], u: &[f32], out: &mut [f32]) {
-    for s in 0..a.len() {
-        let c = coef[s];
-        if c == 0.0 {
-            continue;
-        }
-        let (i, j) = (a[s] as usize, b[s] as usize);
-        let n = load3(dirs, s);
-        let (ui, uj) = (load3(u, i), load3(u, j));
-        let rate = (uj[0] - ui[0]) * n[0] + (uj[1] - ui[1]) * n[1] + (uj[2] - ui[2]) * n[2];
-        let f = c * rate;
-        add3(out, i, [-f * n[0], -f * n[1], -f * n[2]]);
-        add3(out, j, [f * n[0], f * n[1], f * n[2]]);
     }
 }
 

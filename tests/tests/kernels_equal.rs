@@ -32,7 +32,7 @@ proptest! {
     }
 
     #[test]
-    fn spring_and_dashpot_kernels_bit_identical(
+    fn spring_kernels_bit_identical(
         x in positions(12), v in positions(12),
         ends in prop::collection::vec((0u32..12, 0u32..12), 1..40),
         law in prop::collection::vec((0.0f32..0.06, prop_oneof![Just(0.0f32), 1.0f32..1e6],
@@ -60,15 +60,6 @@ proptest! {
                 prop_assert!((f[c] - o1[3 * s + c]).abs() <= 1e-5 * f[c].abs().max(1e-6));
             }
         }
-        let (mut d1, mut c1) = (vec![0.0; 3 * m], vec![0.0; m]);
-        let (mut d8, mut c8) = (vec![0.0; 3 * m], vec![0.0; m]);
-        k::dashpot_setup_lanes(&x, &p, 1e-3, &mut d1, &mut c1);
-        k::dashpot_setup_x8(&x, &p, 1e-3, &mut d8, &mut c8);
-        prop_assert_eq!(bits(&d1), bits(&d8));
-        prop_assert_eq!(bits(&c1), bits(&c8));
-        k::dashpot_per_spring(&a, &b, &d1, &c1, &v, &mut o1);
-        k::dashpot_per_spring_x8(&a, &b, &d1, &c1, &v, &mut o8);
-        prop_assert_eq!(bits(&o1), bits(&o8));
     }
 
     #[test]
