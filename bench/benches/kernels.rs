@@ -297,6 +297,8 @@ struct Tets {
     alpha: Vec<f32>,
     /// Dampings.
     beta: Vec<f32>,
+    /// Inverse masses of each tet's corners, per corner.
+    w: [Vec<f32>; 4],
     /// Colour ranges.
     colours: Vec<u32>,
     /// First serial (overflow) colour.
@@ -314,8 +316,10 @@ impl Tets {
             .iter()
             .map(|&v6| 6.0 * v6 * VOLUME_COMPLIANCE)
             .collect();
+        let w = [0, 1, 2, 3].map(|k| tets.iter().map(|t| m.w[t[k] as usize]).collect());
         Self {
             beta: vec![0.0; tets.len()],
+            w,
             tets,
             rest_6v,
             alpha,
@@ -331,6 +335,7 @@ impl Tets {
             rest_6v: &self.rest_6v,
             alpha: &self.alpha,
             beta: &self.beta,
+            w: [&self.w[0], &self.w[1], &self.w[2], &self.w[3]],
             colours: &self.colours,
             serial_from: self.serial_from,
         }
@@ -353,6 +358,8 @@ struct Strains {
     alpha: Vec<f32>,
     /// Dampings.
     beta: Vec<f32>,
+    /// Inverse masses of the first and second nodes.
+    w: [Vec<f32>; 2],
     /// Colour ranges.
     colours: Vec<u32>,
     /// First serial (overflow) colour.
@@ -380,7 +387,12 @@ impl Strains {
             })
             .collect();
         let s = rest.len();
+        let w = [
+            a.iter().map(|&i| m.w[i as usize]).collect(),
+            b.iter().map(|&j| m.w[j as usize]).collect(),
+        ];
         Self {
+            w,
             a,
             b,
             rest,
@@ -404,6 +416,8 @@ impl Strains {
         StrainSet {
             a: &self.a,
             b: &self.b,
+            wa: &self.w[0],
+            wb: &self.w[1],
             rest: &self.rest,
             max_stretch: &self.max_stretch,
             max_compression: &self.max_compression,

@@ -311,6 +311,9 @@ pub struct TetSet<'a> {
     pub alpha: &'a [f32],
     /// Damping β.
     pub beta: &'a [f32],
+    /// Inverse mass of each tet's corner `k` (1/kg), `w[k][t]`: the node's, copied per
+    /// tet so that the lanes load them in one go.
+    pub w: [&'a [f32]; 4],
     /// Colour ranges: colour `c` is `colours[c]..colours[c + 1]`.
     pub colours: &'a [u32],
     /// First colour whose constraints may share nodes (projected one at a time).
@@ -383,10 +386,10 @@ fn tet_compute<L: Lanes>(
     let g = [g1.plus(g2).plus(g3).negated(), g1, g2, g3];
     let v6 = e1.dot(g1);
     let w = [
-        L::from_fn(|q| ro.w[id(q, 0)]),
-        L::from_fn(|q| ro.w[id(q, 1)]),
-        L::from_fn(|q| ro.w[id(q, 2)]),
-        L::from_fn(|q| ro.w[id(q, 3)]),
+        L::load(set.w[0], start, count),
+        L::load(set.w[1], start, count),
+        L::load(set.w[2], start, count),
+        L::load(set.w[3], start, count),
     ];
     let wg2 = w[0] * g[0].dot(g[0])
         + w[1] * g[1].dot(g[1])
@@ -476,7 +479,6 @@ fn tet_write(
 struct ReadState<'a> {
     x: &'a [f32],
     x_prev: &'a [f32],
-    w: &'a [f32],
     record: bool,
 }
 
@@ -503,7 +505,6 @@ fn project_tets_impl<L: Lanes>(
                 let ro = ReadState {
                     x: st.x,
                     x_prev: st.x_prev,
-                    w: st.w,
                     record,
                 };
                 tet_block::<f32>(&ro, set, lambdas, k, start, 1, &mut out);
@@ -519,7 +520,6 @@ fn project_tets_impl<L: Lanes>(
             let ro = ReadState {
                 x: st.x,
                 x_prev: st.x_prev,
-                w: st.w,
                 record,
             };
             let lam: &[f32] = lambdas;
@@ -543,7 +543,6 @@ fn project_tets_impl<L: Lanes>(
             let ro = ReadState {
                 x: st.x,
                 x_prev: st.x_prev,
-                w: st.w,
                 record,
             };
             tet_block::<L>(&ro, set, lambdas, k, start, count, &mut out);
@@ -595,6 +594,10 @@ pub struct StrainSet<'a> {
     pub alpha: &'a [f32],
     /// Damping β.
     pub beta: &'a [f32],
+    /// Inverse mass of each limit's first node (1/kg), copied per limit.
+    pub wa: &'a [f32],
+    /// Inverse mass of each limit's second node (1/kg).
+    pub wb: &'a [f32],
     /// Colour ranges.
     pub colours: &'a [u32],
     /// First colour whose constraints may share nodes (projected one at a time).
@@ -654,8 +657,8 @@ fn strain_compute<L: Lanes>(
     }
     let bound = L::select(upper, hi, lo);
     let n = V3(d.0 / l, d.1 / l, d.2 / l);
-    let wi = L::from_fn(|q| ro.w[set.a[s(q)] as usize]);
-    let wj = L::from_fn(|q| ro.w[set.b[s(q)] as usize]);
+    let wi = L::load(set.wa, start, count);
+    let wj = L::load(set.wb, start, count);
     let alpha = L::load(set.alpha, start, count);
     let beta = L::load(set.beta, start, count);
     let at = alpha * L::splat(k.inv_dt2);
@@ -813,7 +816,6 @@ fn project_strain_limits_impl<L: Lanes>(
                 let ro = ReadState {
                     x: st.x,
                     x_prev: st.x_prev,
-                    w: st.w,
                     record,
                 };
                 strain_block::<f32>(&ro, set, lambdas, k, start, 1, &mut out);
@@ -834,7 +836,6 @@ fn project_strain_limits_impl<L: Lanes>(
             let ro = ReadState {
                 x: st.x,
                 x_prev: st.x_prev,
-                w: st.w,
                 record,
             };
             let lam: &[f32] = lambdas;
@@ -872,7 +873,6 @@ fn project_strain_limits_impl<L: Lanes>(
                 let ro = ReadState {
                     x: st.x,
                     x_prev: st.x_prev,
-                    w: st.w,
                     record,
                 };
                 strain_block::<L>(&ro, set, lambdas, k, start, count, &mut out);

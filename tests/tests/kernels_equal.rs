@@ -78,7 +78,9 @@ proptest! {
         let rest: Vec<f32> = (0..m).map(|t| params[t].0 * 1e-5).collect();
         let alpha: Vec<f32> = (0..m).map(|t| params[t].1).collect();
         let beta: Vec<f32> = (0..m).map(|t| params[t].2).collect();
+        let cw: [Vec<f32>; 4] = [0, 1, 2, 3].map(|c| tets.iter().map(|t| w[t[c] as usize]).collect());
         let set = k::TetSet { tets: &tets, rest_6v: &rest, alpha: &alpha, beta: &beta,
+                              w: [&cw[0], &cw[1], &cw[2], &cw[3]],
                               colours: &col.colours, serial_from: col.serial_from };
         let xp: Vec<f32> = x.iter().map(|v| v * 0.9).collect();
         let cst = k::SubstepConstants { dt: 1e-3, inv_dt2: 1e6 };
@@ -102,7 +104,9 @@ proptest! {
         let rest: Vec<f32> = (0..m).map(|t| params[t].0 * 0.05).collect();
         let smax = vec![0.1f32; m];
         let smin = vec![0.2f32; m];
-        let set = k::StrainSet { a: &a, b: &b, rest: &rest, max_stretch: &smax,
+        let wa: Vec<f32> = a.iter().map(|&i| w[i as usize]).collect();
+        let wb: Vec<f32> = b.iter().map(|&j| w[j as usize]).collect();
+        let set = k::StrainSet { a: &a, b: &b, wa: &wa, wb: &wb, rest: &rest, max_stretch: &smax,
                                  max_compression: &smin, alpha: &alpha, beta: &beta,
                                  colours: &col.colours, serial_from: col.serial_from };
         // Three sweeps as in a substep: the first records the blocks' slacks, the

@@ -36,6 +36,9 @@ pub struct StrainLimits {
     pub lambdas: Vec<f32>,
     /// Colour ranges once coloured (empty before).
     pub colours: Vec<u32>,
+    /// Inverse masses of each limit's first and second node (per-limit copies of the
+    /// nodes' for the kernels; remade by [`Self::copy_masses`]).
+    pub end_w: [Vec<f32>; 2],
     /// Blocks of a colour computed in parallel (scratch).
     pub scratch: Vec<viscera_simd::StrainOut>,
     /// Slack of each block of eight recorded by the first sweep of a substep (see
@@ -108,12 +111,25 @@ impl StrainLimits {
         self.lambdas = permf(&self.lambdas);
         self.colours = c.colours;
         self.serial_from = c.serial_from;
+        for v in &mut self.end_w {
+            v.clear();
+        }
         self.max_length = self
             .rest_lengths
             .iter()
             .zip(&self.max_stretch)
             .map(|(&l0, &s)| (1.0 + s) * l0)
             .fold(0.0, f32::max);
+    }
+
+    /// Copy the nodes' inverse masses `w` into the per-limit arrays (after colouring,
+    /// and whenever masses change).
+    pub fn copy_masses(&mut self, w: &[f32]) {
+        let [wa, wb] = &mut self.end_w;
+        wa.clear();
+        wa.extend(self.a.iter().map(|&i| w[i as usize]));
+        wb.clear();
+        wb.extend(self.b.iter().map(|&j| w[j as usize]));
     }
 
     /// Number of colours (after [`Self::colour`]).
@@ -141,11 +157,16 @@ impl StrainLimits {
         reference: &[Vec3],
         first: bool,
     ) {
+        if self.end_w[0].len() != self.len() {
+            self.copy_masses(w);
+        }
         let whole = [0, self.len() as u32];
         let coloured = self.colours.last().map(|&c| c as usize) == Some(self.len());
         let set = viscera_simd::StrainSet {
             a: &self.a,
             b: &self.b,
+            wa: &self.end_w[0],
+            wb: &self.end_w[1],
             rest: &self.rest_lengths,
             max_stretch: &self.max_stretch,
             max_compression: &self.max_compression,

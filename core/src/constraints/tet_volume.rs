@@ -32,6 +32,9 @@ pub struct TetVolumes {
     pub lambdas: Vec<f32>,
     /// Colour ranges once coloured (empty before).
     pub colours: Vec<u32>,
+    /// Inverse mass of each tet's corner `k`, `corner_w[k][t]` (a per-tet copy of the
+    /// nodes' for the kernels; remade by [`Self::copy_masses`]).
+    pub corner_w: [Vec<f32>; 4],
     /// Blocks of a colour computed in parallel (scratch).
     pub scratch: Vec<viscera_simd::TetOut>,
     /// First colour whose tets may share nodes (projected one at a time).
@@ -90,6 +93,18 @@ impl TetVolumes {
         self.tets = c.order.iter().map(|&k| self.tets[k as usize]).collect();
         self.colours = c.colours;
         self.serial_from = c.serial_from;
+        for v in &mut self.corner_w {
+            v.clear();
+        }
+    }
+
+    /// Copy the nodes' inverse masses `w` into the per-tet corner arrays (after
+    /// colouring, and whenever masses change).
+    pub fn copy_masses(&mut self, w: &[f32]) {
+        for (k, v) in self.corner_w.iter_mut().enumerate() {
+            v.clear();
+            v.extend(self.tets.iter().map(|t| w[t[k] as usize]));
+        }
     }
 
     /// Number of colours (after [`Self::colour`]).
@@ -109,10 +124,19 @@ impl TetVolumes {
         imp: &mut [Vec3],
         kernels: crate::Kernels,
     ) {
+        if self.corner_w[0].len() != self.len() {
+            self.copy_masses(w);
+        }
         let whole = [0, self.len() as u32];
         let coloured = self.colours.last().map(|&c| c as usize) == Some(self.len());
         let set = viscera_simd::TetSet {
             tets: &self.tets,
+            w: [
+                &self.corner_w[0],
+                &self.corner_w[1],
+                &self.corner_w[2],
+                &self.corner_w[3],
+            ],
             rest_6v: &self.rest_6v,
             alpha: &self.compliances,
             beta: &self.dampings,

@@ -158,6 +158,8 @@ impl System {
         self.node_factors.made_for = None;
         self.strain_limits.colour(n);
         self.tet_volumes.colour(n);
+        self.strain_limits.copy_masses(&self.nodes.inv_masses);
+        self.tet_volumes.copy_masses(&self.nodes.inv_masses);
         self.spring_adjacency =
             viscera_simd::NodeAdjacency::build(n, &self.springs.a, &self.springs.b);
         self.per_spring.resize(3 * self.springs.len(), 0.0);
