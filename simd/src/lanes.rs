@@ -31,10 +31,6 @@ pub trait Lanes:
     const N: usize;
     /// Every lane `v`.
     fn splat(v: f32) -> Self;
-    /// Lanes from `N` values.
-    fn from_fn(f: impl FnMut(usize) -> f32) -> Self;
-    /// Lane `k`.
-    fn lane(self, k: usize) -> f32;
     /// All lanes as an array (lanes past `N` are 0).
     fn to_lanes(self) -> [f32; 8];
     /// The lanes as points: `out[k] = [x_k, y_k, z_k]` (lanes past `N` are 0).
@@ -88,14 +84,6 @@ impl Lanes for f32 {
     #[inline(always)]
     fn splat(v: f32) -> Self {
         v
-    }
-    #[inline(always)]
-    fn from_fn(mut f: impl FnMut(usize) -> f32) -> Self {
-        f(0)
-    }
-    #[inline(always)]
-    fn lane(self, _k: usize) -> f32 {
-        self
     }
     #[inline(always)]
     fn to_lanes(self) -> [f32; 8] {
@@ -167,14 +155,6 @@ impl Lanes for f32x8 {
     #[inline(always)]
     fn splat(v: f32) -> Self {
         f32x8::splat(v)
-    }
-    #[inline(always)]
-    fn from_fn(f: impl FnMut(usize) -> f32) -> Self {
-        f32x8::new(core::array::from_fn(f))
-    }
-    #[inline(always)]
-    fn lane(self, k: usize) -> f32 {
-        self.as_array()[k]
     }
     #[inline(always)]
     fn to_lanes(self) -> [f32; 8] {
@@ -295,11 +275,6 @@ impl<L: Lanes> V3<L> {
         }
         let (x, y, z) = L::gather3(src, &i);
         V3(x, y, z)
-    }
-    /// Lane `k` as an array.
-    #[inline(always)]
-    pub fn lane(&self, k: usize) -> [f32; 3] {
-        [self.0.lane(k), self.1.lane(k), self.2.lane(k)]
     }
     /// The lanes unpacked: `out[k]` is lane `k`'s point.
     #[inline(always)]
