@@ -72,5 +72,23 @@ fn bench_skips(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench_step, bench_skips);
+/// A 20k-node box with its nodes in a scattered order, stepped as given and renumbered.
+fn bench_renumber(c: &mut Criterion) {
+    let mut g = c.benchmark_group("renumber");
+    g.sample_size(10);
+    for (name, on) in [("shuffled_20k", false), ("renumbered_20k", true)] {
+        let mut w = viscera_bench::shuffled_box([40, 20, 20], on);
+        w.step();
+        g.throughput(Throughput::Elements(w.nodes().len() as u64));
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                w.step();
+                black_box(w.positions()[0]);
+            });
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench_step, bench_skips, bench_renumber);
 criterion_main!(benches);

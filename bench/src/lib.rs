@@ -50,6 +50,51 @@ pub fn free_nodes(n: usize) -> World {
     scene.build().expect("valid").0
 }
 
+/// A liver-material box of about `cells.0 × cells.1 × cells.2` cells, its nodes in a
+/// scattered (shuffled) order as meshing tools may write them, the x = 0 face pinned;
+/// `renumber` asks the builder to renumber the nodes spatially.
+///
+/// # Panics
+/// Never (the scene is valid by construction).
+#[must_use]
+pub fn shuffled_box(cells: [u32; 3], renumber: bool) -> World {
+    let mesh = viscera::geometry::procedural::box_tets(
+        Vec3::ZERO,
+        Vec3::new(
+            0.01 * cells[0] as f32,
+            0.01 * cells[1] as f32,
+            0.01 * cells[2] as f32,
+        ),
+        cells,
+    );
+    let n = mesh.positions.len();
+    let mut perm: Vec<u32> = (0..n as u32).collect();
+    let mut state = 0x2545_F491_4F6C_DD1D_u64;
+    for i in (1..n).rev() {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        perm.swap(i, (state % (i as u64 + 1)) as usize);
+    }
+    let mut new_of = vec![0u32; n];
+    for (new, &old) in perm.iter().enumerate() {
+        new_of[old as usize] = new as u32;
+    }
+    let shuffled = viscera::geometry::TetMesh {
+        positions: perm.iter().map(|&o| mesh.positions[o as usize]).collect(),
+        tets: mesh
+            .tets
+            .iter()
+            .map(|t| t.map(|i| new_of[i as usize]))
+            .collect(),
+    };
+    let mut scene = viscera::SceneBuilder::new();
+    let b = scene.solid("box", &shuffled, &viscera::Material::liver());
+    scene.pin_where(b, |p| p.x < 1e-6);
+    scene.renumber_nodes(renumber);
+    scene.build().expect("valid").0
+}
+
 /// Collision primitives for the broad-phase benchmark: `n` node spheres in a unit
 /// cube, sized so that each overlaps about six others (the density of a mesh's
 /// vertex spheres), plus `n` small triangles spread the same way.

@@ -45,6 +45,10 @@ pub struct Body {
     pub kind: BodyKind,
     /// World node ids of the body (contiguous).
     pub nodes: Range<u32>,
+    /// World id of each of the body's nodes by its index in the body's mesh, when the
+    /// nodes were renumbered ([`crate::SceneBuilder::renumber_nodes`]); empty when
+    /// they keep the mesh order (`nodes.start + local`).
+    pub local_to_world: Vec<u32>,
     /// World spring ids of the body (contiguous).
     pub springs: Range<u32>,
     /// Its tets in world node ids (solids), positively oriented.
@@ -69,7 +73,11 @@ impl Body {
     /// World id of the body's node `local`, if it exists.
     #[must_use]
     pub fn node(&self, local: u32) -> Option<NodeId> {
-        (local < self.nodes.end - self.nodes.start).then(|| NodeId(self.nodes.start + local))
+        if self.local_to_world.is_empty() {
+            (local < self.nodes.end - self.nodes.start).then(|| NodeId(self.nodes.start + local))
+        } else {
+            self.local_to_world.get(local as usize).map(|&w| NodeId(w))
+        }
     }
 }
 

@@ -22,6 +22,7 @@
 
 mod collision;
 mod error;
+mod renumber;
 mod validate;
 
 pub use error::{BuildError, BuildReport, ElementKind};
@@ -68,6 +69,7 @@ pub struct SceneBuilder {
     attachments: Vec<(u32, u32, Vec3, f32)>,
     planes: Vec<(Vec3, f32, f32)>,
     settings: SolverSettings,
+    renumber: bool,
     /// Pins, kinematic marks, loads and mass overrides, applied to their bodies at
     /// build time (so a body may be referred to before it is added).
     marks: Vec<(u32, Mark)>,
@@ -356,6 +358,17 @@ impl SceneBuilder {
         self
     }
 
+    /// Renumber each body's nodes in a spatial (Morton) order at build time (default
+    /// off), so that memory follows space: the kernels' gathers then hit the caches on
+    /// large meshes with a scattered node order, as segmentation and meshing tools
+    /// often write them. A body keeps its range of world ids; use
+    /// [`crate::world::Body::node`] to find a mesh node's world id (positions and
+    /// every per-node array are in world-id order).
+    pub fn renumber_nodes(&mut self, on: bool) -> &mut Self {
+        self.renumber = on;
+        self
+    }
+
     /// Validate and build the world.
     ///
     /// # Errors
@@ -438,7 +451,10 @@ impl SceneBuilder {
         }
         collision::add_connections(&mut sys, &bodies, &self.connections)?;
         collision::add_colliders(&mut sys, &bodies, &self.collisions, self.contact)?;
-        let tools = collision::add_tools(&mut sys, &bodies, &self.tools)?;
+        let mut tools = collision::add_tools(&mut sys, &bodies, &self.tools)?;
+        if self.renumber {
+            renumber::renumber(&mut sys, &mut bodies, &mut tools);
+        }
         sys.refresh_plan();
         let world = World::new(sys, bodies, tools, self.settings);
         report.warnings.extend(world.stability().warnings());

@@ -505,6 +505,7 @@ pub(super) fn add_body(
         name: desc.name.clone(),
         kind,
         nodes: off..off + n as u32,
+        local_to_world: Vec::new(),
         springs: s0..sys.springs.len() as u32,
         tets: global_tets,
         surface,

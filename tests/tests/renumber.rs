@@ -1,0 +1,98 @@
+//! Node renumbering (opt-in): a cantilever meshed with its nodes in a scattered order
+//! gives the same result, bit for bit, with and without renumbering; every mesh node
+//! keeps a valid world id through `Body::node`; and memory then follows space.
+
+use viscera::geometry::procedural::box_tets;
+use viscera::geometry::TetMesh;
+use viscera::glam::Vec3;
+use viscera::{Material, SceneBuilder, SolverSettings, World};
+
+/// A 0.1 m bar with its nodes shuffled (a fixed xorshift permutation).
+fn shuffled_bar() -> TetMesh {
+    let mesh = box_tets(Vec3::ZERO, Vec3::new(0.1, 0.02, 0.02), [10, 2, 2]);
+    let n = mesh.positions.len();
+    let mut perm: Vec<u32> = (0..n as u32).collect();
+    let mut state = 0x9E37_79B9_7F4A_7C15_u64;
+    for i in (1..n).rev() {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        perm.swap(i, (state % (i as u64 + 1)) as usize);
+    }
+    // perm[new] = old
+    let mut new_of = vec![0u32; n];
+    for (new, &old) in perm.iter().enumerate() {
+        new_of[old as usize] = new as u32;
+    }
+    TetMesh {
+        positions: perm.iter().map(|&o| mesh.positions[o as usize]).collect(),
+        tets: mesh
+            .tets
+            .iter()
+            .map(|t| t.map(|i| new_of[i as usize]))
+            .collect(),
+    }
+}
+
+fn build(mesh: &TetMesh, renumber: bool) -> World {
+    let mut scene = SceneBuilder::new();
+    let b = scene.solid("bar", mesh, &Material::liver());
+    scene.pin_where(b, |p| p.x < 1e-6);
+    scene.renumber_nodes(renumber);
+    scene.settings(SolverSettings::default());
+    scene.build().expect("valid").0
+}
+
+/// Mean distance between neighbouring world ids along the tets (a locality measure).
+fn spread(w: &World) -> f64 {
+    let tets = &w.system().tet_volumes.tets;
+    let mut sum = 0.0;
+    for t in tets {
+        let lo = t.iter().min().copied().unwrap_or(0);
+        let hi = t.iter().max().copied().unwrap_or(0);
+        sum += f64::from(hi - lo);
+    }
+    sum / tets.len() as f64
+}
+
+#[test]
+fn renumbered_bar_matches_and_is_local() {
+    let mesh = shuffled_bar();
+    let (mut plain, mut renum) = (build(&mesh, false), build(&mesh, true));
+    let body = &renum.bodies()[0];
+    // Body::node is a bijection of the mesh's nodes onto the body's range.
+    let mut ids: Vec<u32> = (0..mesh.positions.len() as u32)
+        .map(|l| body.node(l).expect("node").0)
+        .collect();
+    for (l, &id) in ids.iter().enumerate() {
+        assert_eq!(renum.positions()[id as usize], mesh.positions[l]);
+    }
+    ids.sort_unstable();
+    assert_eq!(ids, (0..mesh.positions.len() as u32).collect::<Vec<_>>());
+    let (s_plain, s_renum) = (spread(&plain), spread(&renum));
+    println!("mean id span of a tet: scattered {s_plain:.1}, renumbered {s_renum:.1}");
+    assert!(s_renum < 0.5 * s_plain, "{s_renum} vs {s_plain}");
+    for _ in 0..60 {
+        plain.step();
+        renum.step();
+    }
+    let body = renum.bodies()[0].clone();
+    let (mut worst, mut sag) = (0.0_f32, 0.0_f32);
+    for l in 0..mesh.positions.len() as u32 {
+        let a = plain.positions()[l as usize];
+        let b = renum.positions()[body.node(l).expect("node").0 as usize];
+        worst = worst.max((a - b).length());
+        sag = sag.max((a - mesh.positions[l as usize]).length());
+        if mesh.positions[l as usize].x < 1e-6 {
+            assert_eq!(b, mesh.positions[l as usize], "a pinned node moved");
+        }
+    }
+    println!("sag {sag:e} m, renumbered vs not {worst:e} m");
+    assert!(sag > 1e-3, "the bar sags ({sag})");
+    // The elements, their order and so the colouring are the same; only the memory
+    // layout differs, so the two runs agree to the bit.
+    assert_eq!(
+        worst, 0.0,
+        "renumbering changed the result by {worst} m of a {sag} m sag"
+    );
+}
