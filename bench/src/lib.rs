@@ -67,27 +67,7 @@ pub fn shuffled_box(cells: [u32; 3], renumber: bool) -> World {
         ),
         cells,
     );
-    let n = mesh.positions.len();
-    let mut perm: Vec<u32> = (0..n as u32).collect();
-    let mut state = 0x2545_F491_4F6C_DD1D_u64;
-    for i in (1..n).rev() {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        perm.swap(i, (state % (i as u64 + 1)) as usize);
-    }
-    let mut new_of = vec![0u32; n];
-    for (new, &old) in perm.iter().enumerate() {
-        new_of[old as usize] = new as u32;
-    }
-    let shuffled = viscera::geometry::TetMesh {
-        positions: perm.iter().map(|&o| mesh.positions[o as usize]).collect(),
-        tets: mesh
-            .tets
-            .iter()
-            .map(|t| t.map(|i| new_of[i as usize]))
-            .collect(),
-    };
+    let shuffled = viscera_tests::shuffle_nodes(&mesh, 0x2545_F491_4F6C_DD1D);
     let mut scene = viscera::SceneBuilder::new();
     let b = scene.solid("box", &shuffled, &viscera::Material::liver());
     scene.pin_where(b, |p| p.x < 1e-6);

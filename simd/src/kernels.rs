@@ -474,6 +474,18 @@ fn tet_write(
     }
 }
 
+impl ProjectState<'_> {
+    /// The read-only view the compute phase works from.
+    #[inline(always)]
+    fn view(&self) -> ReadState<'_> {
+        ReadState {
+            x: self.x,
+            x_prev: self.x_prev,
+            record: !self.imp.is_empty(),
+        }
+    }
+}
+
 /// Read-only view of a projection's state (what the compute phase may see).
 #[derive(Clone, Copy, Debug)]
 struct ReadState<'a> {
@@ -495,18 +507,13 @@ fn project_tets_impl<L: Lanes>(
     scratch: &mut Vec<TetOut>,
 ) {
     use rayon::prelude::*;
-    let record = !st.imp.is_empty();
     for (ci, c) in set.colours.windows(2).enumerate() {
         let (lo, hi) = (c[0] as usize, c[1] as usize);
         let mut out = TetOut::default();
         if ci >= set.serial_from {
             // The overflow colour may share nodes: one constraint at a time.
             for start in lo..hi {
-                let ro = ReadState {
-                    x: st.x,
-                    x_prev: st.x_prev,
-                    record,
-                };
+                let ro = st.view();
                 tet_block::<f32>(&ro, set, lambdas, k, start, 1, &mut out);
                 tet_write(&out, st, set, lambdas, start, 1);
             }
@@ -517,11 +524,7 @@ fn project_tets_impl<L: Lanes>(
             if scratch.len() < blocks {
                 scratch.resize(blocks, TetOut::default());
             }
-            let ro = ReadState {
-                x: st.x,
-                x_prev: st.x_prev,
-                record,
-            };
+            let ro = st.view();
             let lam: &[f32] = lambdas;
             scratch[..blocks]
                 .par_iter_mut()
@@ -540,11 +543,7 @@ fn project_tets_impl<L: Lanes>(
         let mut start = lo;
         while start < hi {
             let count = 8.min(hi - start);
-            let ro = ReadState {
-                x: st.x,
-                x_prev: st.x_prev,
-                record,
-            };
+            let ro = st.view();
             tet_block::<L>(&ro, set, lambdas, k, start, count, &mut out);
             tet_write(&out, st, set, lambdas, start, count);
             start += count;
@@ -791,7 +790,6 @@ fn project_strain_limits_impl<L: Lanes>(
     sl: &mut Slack<'_>,
 ) {
     use rayon::prelude::*;
-    let record = !st.imp.is_empty();
     let fresh = StrainOut {
         slack: f32::INFINITY,
         ..StrainOut::default()
@@ -813,11 +811,7 @@ fn project_strain_limits_impl<L: Lanes>(
                     continue;
                 }
                 let mut out = fresh;
-                let ro = ReadState {
-                    x: st.x,
-                    x_prev: st.x_prev,
-                    record,
-                };
+                let ro = st.view();
                 strain_block::<f32>(&ro, set, lambdas, k, start, 1, &mut out);
                 let m = strain_write(&out, st, set, lambdas, start, 1, reference);
                 if sl.record {
@@ -833,11 +827,7 @@ fn project_strain_limits_impl<L: Lanes>(
             if scratch.len() < blocks {
                 scratch.resize(blocks, fresh);
             }
-            let ro = ReadState {
-                x: st.x,
-                x_prev: st.x_prev,
-                record,
-            };
+            let ro = st.view();
             let lam: &[f32] = lambdas;
             let slk: &[f32] = sl.slack;
             scratch[..blocks]
@@ -870,11 +860,7 @@ fn project_strain_limits_impl<L: Lanes>(
             let count = 8.min(hi - start);
             if !skip(sl.slack, start) {
                 let mut out = fresh;
-                let ro = ReadState {
-                    x: st.x,
-                    x_prev: st.x_prev,
-                    record,
-                };
+                let ro = st.view();
                 strain_block::<L>(&ro, set, lambdas, k, start, count, &mut out);
                 let m = strain_write(&out, st, set, lambdas, start, count, reference);
                 if sl.record {

@@ -73,3 +73,31 @@ pub fn sufficient_stability_ratio(world: &viscera::World) -> f32 {
     let d = dashpot.iter().fold(0.0f32, |m, &c| m.max(c)) * dt / 2.0;
     e.max(d)
 }
+
+/// `mesh` with its nodes in a scattered order (a fixed xorshift permutation from
+/// `seed`), the tets relabelled to match: what a meshing tool may write.
+#[must_use]
+pub fn shuffle_nodes(mesh: &viscera::geometry::TetMesh, seed: u64) -> viscera::geometry::TetMesh {
+    let n = mesh.positions.len();
+    let mut perm: Vec<u32> = (0..n as u32).collect();
+    let mut state = seed | 1;
+    for i in (1..n).rev() {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        perm.swap(i, (state % (i as u64 + 1)) as usize);
+    }
+    // perm[new] = old
+    let mut new_of = vec![0u32; n];
+    for (new, &old) in perm.iter().enumerate() {
+        new_of[old as usize] = new as u32;
+    }
+    viscera::geometry::TetMesh {
+        positions: perm.iter().map(|&o| mesh.positions[o as usize]).collect(),
+        tets: mesh
+            .tets
+            .iter()
+            .map(|t| t.map(|i| new_of[i as usize]))
+            .collect(),
+    }
+}

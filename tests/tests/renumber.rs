@@ -7,31 +7,10 @@ use viscera::geometry::TetMesh;
 use viscera::glam::Vec3;
 use viscera::{Material, SceneBuilder, SolverSettings, World};
 
-/// A 0.1 m bar with its nodes shuffled (a fixed xorshift permutation).
+/// A 0.1 m bar with its nodes shuffled.
 fn shuffled_bar() -> TetMesh {
     let mesh = box_tets(Vec3::ZERO, Vec3::new(0.1, 0.02, 0.02), [10, 2, 2]);
-    let n = mesh.positions.len();
-    let mut perm: Vec<u32> = (0..n as u32).collect();
-    let mut state = 0x9E37_79B9_7F4A_7C15_u64;
-    for i in (1..n).rev() {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        perm.swap(i, (state % (i as u64 + 1)) as usize);
-    }
-    // perm[new] = old
-    let mut new_of = vec![0u32; n];
-    for (new, &old) in perm.iter().enumerate() {
-        new_of[old as usize] = new as u32;
-    }
-    TetMesh {
-        positions: perm.iter().map(|&o| mesh.positions[o as usize]).collect(),
-        tets: mesh
-            .tets
-            .iter()
-            .map(|t| t.map(|i| new_of[i as usize]))
-            .collect(),
-    }
+    viscera_tests::shuffle_nodes(&mesh, 0x9E37_79B9_7F4A_7C15)
 }
 
 fn build(mesh: &TetMesh, renumber: bool) -> World {
