@@ -46,6 +46,10 @@
 //! mesh resolution (a spring stands for the tissue around one edge), so the fitted
 //! values hold for meshes of about the calibration's edge length (reported).
 //!
+//! After the fit, the fitted materials are scored on loads and a mesh outside it
+//! ([`crate::held_out`]: a 12 and a 20 % load, a sideways and an oblique load, a mesh
+//! of [`CalibrationConfig::held_out_nodes`] nodes), reported beside the fit error.
+//!
 //! # Creep fit
 //!
 //! The seed's liver is viscoelastic with the Prony series
@@ -208,6 +212,9 @@ pub struct CalibrationConfig {
     pub prony: Prony,
     /// Print one line per evaluation to standard error.
     pub verbose: bool,
+    /// Node count of the held-out check's mesh of another resolution
+    /// ([`crate::held_out`]); 0 skips the held-out check after the fit.
+    pub held_out_nodes: usize,
 }
 
 impl Default for CalibrationConfig {
@@ -228,6 +235,7 @@ impl Default for CalibrationConfig {
             creep_iterations: 15,
             prony: Prony::seed_liver(),
             verbose: false,
+            held_out_nodes: 2000,
         }
     }
 }
@@ -320,6 +328,9 @@ pub struct Calibration {
     /// The gallbladder preset with its creep-fitted dashpot (its elastic part is the
     /// preset's: the FEM reference has no shell to fit it to).
     pub gallbladder: Material,
+    /// The held-out check of the fitted materials (the calibrated liver for `method`):
+    /// loads and a mesh outside the fit ([`crate::held_out`]); empty if skipped.
+    pub held_out: Vec<crate::held_out::CaseResult>,
     /// Wall time (s).
     pub seconds: f64,
 }
@@ -332,9 +343,15 @@ fn parameter_names(v: Variant) -> Vec<&'static str> {
     }
 }
 
-/// The material at factors `f` (one per parameter) on `base`.
-fn apply(v: Variant, base: &Material, f: &[f64]) -> Material {
-    let f32s: Vec<f32> = f.iter().map(|&x| x as f32).collect();
+/// The material at factors `f` (one per parameter of `v`, in the order of the
+/// calibration's report) on `base`: for `method` `k1`, `k2`, tet-volume compliance;
+/// for `pbd` edge stiffness (the edge compliance over it), tet-volume compliance; for
+/// `msd` `k1`, `k2`. Missing factors count as 1.
+#[must_use]
+pub fn apply_factors(v: Variant, base: &Material, f: &[f64]) -> Material {
+    let f32s: Vec<f32> = (0..3)
+        .map(|i| f.get(i).map_or(1.0, |&x| x as f32))
+        .collect();
     match v {
         Variant::Method => Material {
             k1: base.k1 * f32s[0],
@@ -471,7 +488,7 @@ fn fit_model(
     let names = parameter_names(v);
     let f = |x: &[f64]| -> Result<f64, String> {
         let factors: Vec<f64> = x.iter().map(|v| v.exp()).collect();
-        let m = apply(v, &b, &factors);
+        let m = apply_factors(v, &b, &factors);
         let s = statics.score(&m)?;
         if cfg.verbose {
             eprintln!("  {} {:?}: E = {:.5}", v.name(), factors, s.error);
@@ -482,7 +499,7 @@ fn fit_model(
     let start_error = f(&x0)?;
     let (x, _, evaluations) = nelder_mead(&f, &x0, std::f64::consts::LN_2, cfg.max_iterations)?;
     let factors: Vec<f64> = x.iter().map(|v| v.exp()).collect();
-    let material = apply(v, &b, &factors);
+    let material = apply_factors(v, &b, &factors);
     let s = statics.score(&material)?;
     Ok(ModelFit {
         name: v.name(),
@@ -870,6 +887,23 @@ pub fn calibrate(cfg: &CalibrationConfig) -> Result<Calibration, String> {
         b1: gallbladder_creep.b1,
         ..Material::gallbladder()
     };
+    // The fitted materials on loads and a mesh outside the fit.
+    let mut held_out = Vec::new();
+    if cfg.held_out_nodes > 0 {
+        let fitted = [
+            ("method", liver),
+            ("pbd", models[1].material),
+            ("msd", models[2].material),
+        ];
+        for c in crate::held_out::Case::held_out(cfg.nodes, cfg.held_out_nodes) {
+            held_out.push(crate::held_out::score_case(
+                &c,
+                &fitted,
+                Some(setup.mean_edge),
+                cfg.verbose,
+            )?);
+        }
+    }
     Ok(Calibration {
         mesh: [
             setup.mesh.positions.len(),
@@ -886,6 +920,7 @@ pub fn calibrate(cfg: &CalibrationConfig) -> Result<Calibration, String> {
         gallbladder_edge_m: gb_edge,
         gallbladder_creep,
         gallbladder,
+        held_out,
         seconds: start.elapsed().as_secs_f64(),
     })
 }
@@ -989,6 +1024,7 @@ impl Calibration {
             "gallbladder": material_json(&self.gallbladder),
             "gallbladder_edge_m": self.gallbladder_edge_m,
             "liver": material_json(&self.liver),
+            "held_out": self.held_out.iter().map(crate::held_out::CaseResult::to_json).collect::<Vec<_>>(),
             "seconds": self.seconds,
         })
     }
@@ -1103,6 +1139,18 @@ impl Calibration {
             self.gallbladder.b1,
             1e3 * self.gallbladder_edge_m
         );
+        if !self.held_out.is_empty() {
+            let _ = writeln!(
+                s,
+                "\nheld-out check of the fitted materials (loads and a mesh outside the fit):"
+            );
+            s.push_str(&crate::held_out::summary(&self.held_out, &|n| {
+                self.models
+                    .iter()
+                    .find(|m| m.name == n)
+                    .map_or(f64::NAN, |m| m.error)
+            }));
+        }
         s
     }
 }

@@ -2,6 +2,7 @@
 //! timed loops.
 
 pub mod calibrate;
+pub mod held_out;
 pub mod liver_fem;
 
 pub mod sweep;

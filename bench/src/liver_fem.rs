@@ -504,18 +504,22 @@ pub(crate) fn max_norm(u: &[[f64; 3]]) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// One FEM solve at total force `force` (N).
+/// The comparison's load direction, `−z`.
+pub(crate) const DOWN: [f64; 3] = [0.0, 0.0, -1.0];
+
+/// One FEM solve at total force `force` (N) along the unit vector `dir`.
 fn fem_solve(
     setup: &Setup,
     material: viscera_fem::Material,
     force: f64,
     steps: u32,
+    dir: [f64; 3],
 ) -> Result<Solution, FemError> {
     let mut problem = Problem::new(Mesh::from_viscera(&setup.mesh), material);
     problem.fix_nodes(setup.fixed.iter().copied());
     let per = force / setup.loaded.len() as f64;
     for &n in &setup.loaded {
-        problem.add_nodal_force(n, [0.0, 0.0, -per]);
+        problem.add_nodal_force(n, dir.map(|d| d * per));
     }
     problem.solve(&SolverOptions::with_load_steps(steps))
 }
@@ -525,6 +529,15 @@ pub(crate) fn fem_reference(
     setup: &Setup,
     cfg: &Config,
 ) -> Result<(f64, Vec<[f64; 3]>, FemReport), String> {
+    fem_reference_along(setup, cfg, DOWN)
+}
+
+/// [`fem_reference`] with the load along the unit vector `dir` instead of `−z`.
+pub(crate) fn fem_reference_along(
+    setup: &Setup,
+    cfg: &Config,
+    dir: [f64; 3],
+) -> Result<(f64, Vec<[f64; 3]>, FemReport), String> {
     let start = Instant::now();
     let mr = MooneyRivlin::liver_default();
     let mu0 = mr.initial_shear_modulus();
@@ -532,7 +545,7 @@ pub(crate) fn fem_reference(
     let mut solves = 0;
     let mut attempt = |material: viscera_fem::Material| -> Result<(f64, Solution), FemError> {
         if let Some(force) = cfg.force {
-            let sol = fem_solve(setup, material, force, cfg.fem_load_steps)?;
+            let sol = fem_solve(setup, material, force, cfg.fem_load_steps, dir)?;
             solves += 1;
             return Ok((force, sol));
         }
@@ -542,7 +555,7 @@ pub(crate) fn fem_reference(
         let mut f = 0.05;
         let mut tried: Vec<(f64, f64)> = Vec::new();
         for _ in 0..8 {
-            let sol = fem_solve(setup, material, f, cfg.fem_load_steps)?;
+            let sol = fem_solve(setup, material, f, cfg.fem_load_steps, dir)?;
             solves += 1;
             let u = max_norm(&sol.displacements);
             if (u / target - 1.0).abs() < 0.02 {
@@ -628,6 +641,17 @@ pub(crate) fn settle(
     material: &Material,
     force: f64,
 ) -> Result<Run, String> {
+    settle_along(setup, cfg, material, force, DOWN)
+}
+
+/// [`settle`] with the load along the unit vector `dir` instead of `−z`.
+pub(crate) fn settle_along(
+    setup: &Setup,
+    cfg: &Config,
+    material: &Material,
+    force: f64,
+    dir: [f64; 3],
+) -> Result<Run, String> {
     let material = Material {
         b0: cfg.node_damping,
         b1: cfg.spring_damping,
@@ -655,7 +679,14 @@ pub(crate) fn settle(
         world.set_settings(settings).map_err(|e| e.to_string())?;
     }
     let stability_worst = world.stability().elastic_worst;
-    let per = Vec3::new(0.0, 0.0, -(force / setup.loaded.len() as f64) as f32);
+    let per = {
+        let f = force / setup.loaded.len() as f64;
+        Vec3::new(
+            (dir[0] * f) as f32,
+            (dir[1] * f) as f32,
+            (dir[2] * f) as f32,
+        )
+    };
     let dynamic: Vec<usize> = (0..world.nodes().len())
         .filter(|&i| world.nodes().kinds[i] == NodeKind::Dynamic)
         .collect();

@@ -228,8 +228,9 @@ enum Command {
     /// 1 Pa to 1 GPa, hard constraints, masses over six orders, a 1e9 N load, an
     /// inverted body, every node pinned, one tet, coincident nodes, a tool yanked
     /// through the liver at 10 m/s), each with viscera's method and with the
-    /// conventional mass-spring model, reported as held, recovered, contained or
-    /// failed. Exits with status 1 if a case of the method failed.
+    /// conventional mass-spring model, reported as held, recovered or failed (or
+    /// refused, where the builder rejects the scene). Exits with status 1 if a case
+    /// of the method failed.
     Stress {
         /// Print one JSON object {"cases": [{"name", "model", "outcome", "detail"}]}.
         #[arg(long)]
@@ -262,6 +263,16 @@ enum Command {
         /// Print one line per evaluation to standard error.
         #[arg(long)]
         verbose: bool,
+        /// Skip the fit: score the shipped fitted parameters (method, pbd, msd) against
+        /// the FEM on the fit's loads and on held-out ones (a 12 and a 20 % load, a sideways and
+        /// an oblique load, a 2000-node mesh); about a minute. --nodes, --loads,
+        /// --held-out-nodes and the iteration counts do not apply.
+        #[arg(long)]
+        held_out: bool,
+        /// Node count of the held-out check's mesh of another resolution, scored after
+        /// the fit (0 skips the held-out check there).
+        #[arg(long, default_value_t = 2000)]
+        held_out_nodes: usize,
     },
 }
 
@@ -409,14 +420,34 @@ fn main() -> ExitCode {
             iterations,
             creep_iterations,
             verbose,
+            held_out,
+            held_out_nodes,
         } => {
             use viscera_bench::calibrate::{calibrate, CalibrationConfig};
+            if held_out {
+                use viscera_bench::held_out::{held_out, Case};
+                return match held_out(&Case::standard(), verbose) {
+                    Ok(h) => {
+                        if json {
+                            println!("{}", h.to_json());
+                        } else {
+                            print!("{}", h.table());
+                        }
+                        ExitCode::SUCCESS
+                    }
+                    Err(e) => {
+                        eprintln!("error: held-out check failed: {e}");
+                        ExitCode::FAILURE
+                    }
+                };
+            }
             let cfg = CalibrationConfig {
                 nodes,
                 loads,
                 max_iterations: iterations,
                 creep_iterations,
                 verbose,
+                held_out_nodes,
                 ..CalibrationConfig::default()
             };
             match calibrate(&cfg) {
@@ -455,10 +486,10 @@ fn stress(json: bool) -> ExitCode {
             .collect();
         println!("{}", json!({ "cases": v }));
     } else {
-        println!("{:<18} {:<7} {:<10} detail", "case", "model", "outcome");
+        println!("{:<18} {:<17} {:<9} detail", "case", "model", "outcome");
         for c in &cases {
             println!(
-                "{:<18} {:<7} {:<10} {}",
+                "{:<18} {:<17} {:<9} {}",
                 c.name,
                 c.model.name(),
                 c.outcome.name(),

@@ -199,21 +199,22 @@ pub struct Violations {
     pub plane: f32,
 }
 
-/// Where the explicit spring pass stands against its stability bounds (ratios; above 1
+/// Where the explicit spring pass stands against its stability bound (ratios; above 1
 /// means past the bound, where the spring pass alone would diverge and the constraints
-/// have to hold the body).
+/// have to hold the body). The bound is the one of [`crate::solver::bound`]: per node,
+/// `h_i < 2 (1 + p_i)` with `h_i` the Gershgorin row of `Δt² W^½ K W^½` and `p_i`
+/// what the node damping and the dashpots leave of the velocity before the kick.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Stability {
-    /// `Δt² λ / 4` with `λ` a Gershgorin bound of the largest eigenvalue of
-    /// `M⁻¹ K` (the rows of `W^½ K W^½`): `max_i Σ_{springs at i} k (w_i + √(w_i w_j))`,
-    /// with `k` each spring's slope at the current state (plus `k_m`).
+    /// `max_i h_i / (2 (1 + p_i))` with each spring at its slope at the current state
+    /// (plus `k_m`) and its tension across it.
     pub elastic: f32,
     /// The same with every spring at the largest slope of its law (`k2 + k_m`): where
     /// the scene stands once its springs reach their linear range.
     pub elastic_worst: f32,
-    /// `Δt λ / 2` with `λ = max_i Σ_{springs at i} b1 (w_i + √(w_i w_j))` over the
-    /// dashpots that stay explicit in the current mode (all in `Explicit`, none in
-    /// `Implicit`, those at nodes inside the bound in `Auto`).
+    /// `max_i c_e,i / (1 + q0_i q_d,i)`: the dashpots that stay explicit in the
+    /// current mode (all in `Explicit`, none in `Implicit`, those at nodes inside
+    /// [`crate::solver::dashpot::AUTO_LIMIT`] in `Auto`) against their own bound.
     pub dashpot: f32,
 }
 
@@ -224,13 +225,13 @@ impl Stability {
         let mut w = Vec::new();
         if self.elastic_worst > 1.0 {
             w.push(format!(
-                "springs in their linear range would be {:.2}x past the explicit stability bound (dt^2 lambda_max(M^-1 K) < 4; {:.2}x at the current state): raise substeps to stay clear of jitter",
+                "springs in their linear range would be {:.2}x past the explicit stability bound (dt^2 lambda_max(M^-1 K) < 2 (1 + p), p what the damping leaves of the velocity; {:.2}x at the current state): adaptive substepping will split such frames (settings.max_substeps), or raise substeps",
                 self.elastic_worst, self.elastic
             ));
         }
         if self.dashpot > 1.0 {
             w.push(format!(
-                "spring dashpot b1 is {:.2}x past the explicit stability bound (dt max_i sum b1 (wi+wj) < 2): raise substeps",
+                "explicit spring dashpots are {:.2}x past their stability bound (dt max_i sum b1 (wi + sqrt(wi wj)) < 1 + q): raise substeps or use dashpot = \"auto\"",
                 self.dashpot
             ));
         }
@@ -272,15 +273,21 @@ pub struct World {
     /// count so far, the rest positions' bounding-box diagonal (m) and an override of
     /// the speed bound.
     snapshot: crate::solver::guard::Snapshot,
-    /// Per-node row sums of the stability estimate: stiffness, dashpot, signed
-    /// dashpot (reused).
-    ratio_scratch: (Vec<f32>, Vec<f32>, Vec<f32>, Vec<f32>),
+    /// Per-node row sums of the stability bound (reused).
+    bound_rows: crate::solver::bound::BoundRows,
     /// Substeps the last frame took (adaptive substepping may raise them).
     last_substeps: u32,
+    /// Substeps of the last frame that was stepped (the one whose last substep
+    /// recorded the impulses the force read-outs divide by its `Δt²`).
+    recorded_substeps: u32,
+    /// The frame length of that frame (s).
+    recorded_frame_dt: f32,
     faults: Vec<crate::solver::guard::Fault>,
     fault_count: u64,
     scene_diagonal: f32,
     fault_speed: Option<f32>,
+    /// The energy check's growth factor (`None`: off).
+    energy_growth: Option<f32>,
 }
 
 impl World {
@@ -312,12 +319,15 @@ impl World {
             frame: 0,
             sleep: None,
             snapshot: crate::solver::guard::Snapshot::default(),
-            ratio_scratch: (Vec::new(), Vec::new(), Vec::new(), Vec::new()),
+            bound_rows: crate::solver::bound::BoundRows::default(),
             last_substeps: 0,
+            recorded_substeps: settings.substeps.max(1),
+            recorded_frame_dt: settings.frame_dt,
             faults: Vec::new(),
             fault_count: 0,
             scene_diagonal: diagonal,
             fault_speed: None,
+            energy_growth: Some(crate::solver::guard::ENERGY_GROWTH),
         }
     }
 
@@ -359,6 +369,30 @@ impl World {
         &self.faults
     }
 
+    /// The energy check's growth factor `G` (see [`crate::solver::guard`], "Runaways
+    /// that stay finite"), `None` when it is off.
+    #[must_use]
+    pub fn energy_guard(&self) -> Option<f32> {
+        self.energy_growth
+    }
+
+    /// Set the energy check's growth factor: an island that nothing does work on
+    /// fails when it gains more than `G − 1` times the energy it has had to spend
+    /// (default [`crate::solver::guard::ENERGY_GROWTH`]); `None` switches the check
+    /// off. Refused (nothing changes) unless `G` is finite and above 1.
+    pub fn set_energy_guard(&mut self, growth: Option<f32>) -> Result<(), WorldError> {
+        if let Some(g) = growth {
+            if !(g.is_finite() && g > 1.0) {
+                return Err(WorldError::NonFinite {
+                    what: "energy guard growth factor (finite and > 1)",
+                });
+            }
+        }
+        self.energy_growth = growth;
+        self.sys.energy.reset();
+        Ok(())
+    }
+
     /// Faults contained since the world was built.
     #[must_use]
     pub fn fault_count(&self) -> u64 {
@@ -373,31 +407,24 @@ impl World {
     ///
     /// # Adaptive substepping
     ///
-    /// With explicit springs the frame's `n = settings.substeps` substeps of length
-    /// `Δt` are first checked against the springs' stability bound at the current
-    /// state. For one mass `m` on a spring of stiffness `k` whose force is explicit and
-    /// whose dashpot `b` is implicit, the substep is stable while
-    /// `Δt² k / m ≤ 4 + 2 Δt b / m` (an explicit dashpot counts with the opposite
-    /// sign: it narrows the bound). Over the mesh the step bounds each node's row by
-    /// Gershgorin's theorem: `h_i = Δt² Σ_j (w_i + √(w_i w_j)) k_ij` with `k_ij` the
-    /// tangent stiffness of spring `ij`'s law at its current length (`3 k1 e²` in the
-    /// cubic range, `k2` past it) plus its Maxwell stiffness, and
-    /// `c_i = Δt Σ_j (w_i + √(w_i w_j)) (±b1_ij)`, `+` for a dashpot the step solves
-    /// implicitly at that substep length and `−` for an explicit one ([`crate::Dashpot`]),
-    /// `w` the inverse masses. The longest stable substep is `s_i Δt` with
-    /// `s_i = (c_i + √(c_i² + 4 h_i)) / h_i` (with `h_i = 0` and `c_i < 0`, the explicit
-    /// dashpots' own bound `2 / |c_i|`). Across a spring its tension `f` acts as a
-    /// stiffness `|f| / l` that its dashpot, acting along it, does not damp: that part
-    /// needs `Δt² Σ_j (w_i + √(w_i w_j)) |f_ij| / l_ij ≤ 4` as well. Where the smallest `s_i` is below 1 the frame
-    /// takes `⌈n / s_min⌉` substeps instead (checked again there, with the dashpots
-    /// split anew, and raised until inside the bound), at most `settings.max_substeps`
+    /// With explicit springs the frame's `n = settings.substeps` substeps are first
+    /// checked against the springs' stability bound at the current state, with the
+    /// damping as the step applies it: per node, `h_i < 2 (1 + p_i)`, `h_i` the
+    /// Gershgorin row of `Δt² W^½ K W^½` (each spring's tangent stiffness, or its
+    /// tension `|f|/l` across it where that is larger, plus its Maxwell stiffness) and
+    /// `p_i = q0_i q_d,i − c_e,i` what the node damping and the implicit dashpots leave
+    /// of the velocity before the kick, less the explicit dashpots' share. Damping that
+    /// acts before the kick narrows the bound, from `Δt² k/m < 4` undamped towards
+    /// `< 2` (the derivation is in [`crate::solver::bound`] and docs/model.md). Where
+    /// a node is past it, the frame takes the fewest substeps inside it (with the
+    /// dashpots split anew at each count tried), at most `settings.max_substeps`
     /// ([`World::last_substeps`] tells how many it took). The count is the world's:
-    /// an island that needs more substeps splits every island's frame. Tissue near rest sits in
-    /// the springs' soft cubic range and never triggers it; a frame far longer than the
-    /// scene's substep, or a tool stretching springs deep into their linear range, does.
-    /// The estimate is taken at the frame's start, so a frame that stretches the
-    /// springs from rest is caught from the next one on (the fault guard covers the
-    /// first).
+    /// an island that needs more substeps splits every island's frame. Tissue near
+    /// rest sits in the springs' soft cubic range and rarely triggers it; a frame far
+    /// longer than the scene's substep, or a tool stretching springs deep into their
+    /// linear range, does. The estimate is taken at the frame's start, so a frame
+    /// that stretches the springs from rest is caught from the next one on (fault
+    /// containment, [`crate::solver::guard`], covers the first).
     pub fn step(&mut self) {
         self.time += f64::from(self.settings.frame_dt);
         self.frame += 1;
@@ -413,11 +440,29 @@ impl World {
             run.substeps = self.substeps_needed();
         }
         self.last_substeps = run.substeps;
+        self.recorded_substeps = run.substeps.max(1);
+        self.recorded_frame_dt = run.frame_dt;
+        let gravity = self.settings.gravity;
+        if self.energy_growth.is_some() {
+            let mut watch = std::mem::take(&mut self.sys.energy);
+            watch.before_frame(&self.sys, gravity);
+            self.sys.energy = watch;
+        }
         self.sys.step(&run);
+        let mut watch = std::mem::take(&mut self.sys.energy);
+        match self.energy_growth {
+            Some(g) => watch.check(&self.sys, gravity, f64::from(g)),
+            None => watch.verdicts.clear(),
+        }
         let bound = self.fault_speed();
-        let restored = self
-            .sys
-            .contain(&self.snapshot, bound, self.frame, &mut self.faults);
+        let restored = self.sys.contain(
+            &self.snapshot,
+            bound,
+            self.frame,
+            &watch.verdicts,
+            &mut self.faults,
+        );
+        self.sys.energy = watch;
         self.fault_count += restored as u64;
         if let Some(p) = self.sleep {
             self.sleep_pass(p);
@@ -941,7 +986,7 @@ impl World {
         let Some(tool) = self.tools.get(id.0 as usize) else {
             return (Vec3::ZERO, Vec3::ZERO);
         };
-        let dt = f64::from(self.settings.substep_dt());
+        let dt = f64::from(self.recorded_dt());
         let inv_dt2 = 1.0 / (dt * dt);
         let x = &self.sys.nodes.positions;
         let o = tool.pose.position.as_dvec3();
@@ -1034,7 +1079,18 @@ impl World {
     /// substep. `out` is resized to the node count.
     pub fn internal_forces(&self, out: &mut Vec<Vec3>) {
         out.resize(self.sys.nodes.len(), Vec3::ZERO);
-        self.sys.internal_forces(&self.settings, out);
+        let recorded = SolverSettings {
+            substeps: self.recorded_substeps,
+            frame_dt: self.recorded_frame_dt,
+            ..self.settings
+        };
+        self.sys.internal_forces(&recorded, out);
+    }
+
+    /// The substep length of the last frame stepped (s): the recorded impulses are
+    /// that substep's, whatever adaptive substepping made of `settings().substeps`.
+    fn recorded_dt(&self) -> f32 {
+        self.recorded_frame_dt / self.recorded_substeps.max(1) as f32
     }
 
     /// Reaction force (N) the supports apply to hold `nodes` (see the module docs).
@@ -1062,7 +1118,7 @@ impl World {
         if k >= self.sys.attachments.len() {
             return Vec3::ZERO;
         }
-        let dt = self.settings.substep_dt();
+        let dt = self.recorded_dt();
         -self.sys.attachments.force(k, 1.0 / (dt * dt))
     }
 
@@ -1137,167 +1193,61 @@ impl World {
 
     /// The fewest substeps per frame, from `settings.substeps` up to
     /// `settings.max_substeps`, at which the explicit springs stay inside their
-    /// stability bound at the current state (see [`World::step`]).
+    /// stability bound at the current state (see [`crate::solver::bound`]).
     fn substeps_needed(&mut self) -> u32 {
         let st = self.settings;
         if st.spring_mode == crate::SpringMode::Constraint {
             return st.substeps;
         }
-        let mut needed = st.substeps;
-        let (ks, bs, cs, gs) = &mut self.ratio_scratch;
+        let n = &self.sys.nodes;
+        crate::solver::bound::substeps_needed(
+            &self.sys.islands,
+            &n.positions,
+            &n.inv_masses,
+            &n.damping,
+            st.frame_dt,
+            st.substeps,
+            st.max_substeps,
+            st.dashpot,
+            &mut self.bound_rows,
+        )
+    }
+
+    /// Where the spring pass stands against its explicit stability bound at the
+    /// current settings and state, with damping as the step applies it (see
+    /// [`crate::solver::bound`]; in [`crate::SpringMode::Constraint`] only the
+    /// Maxwell branches are explicit forces, so only they count).
+    #[must_use]
+    pub fn stability(&self) -> Stability {
+        use crate::solver::bound::{BoundRows, Slope};
+        let dt = self.settings.substep_dt();
+        let mode = self.settings.dashpot;
+        let mut s = Stability::default();
+        let constraint = self.settings.spring_mode == crate::SpringMode::Constraint;
+        let mut rows = BoundRows::default();
+        let n = &self.sys.nodes;
         for isl in &self.sys.islands {
-            if isl.asleep || isl.springs.is_empty() {
+            if isl.springs.is_empty() {
                 continue;
             }
             let r = isl.nodes();
-            let (sp, w) = (&isl.springs, &self.sys.nodes.inv_masses[r.clone()]);
-            let x = &self.sys.nodes.positions[r];
-            // Row sums that do not depend on the substep: tangent stiffness and dashpot.
-            ks.clear();
-            ks.resize(w.len(), 0.0);
-            bs.clear();
-            bs.resize(w.len(), 0.0);
-            gs.clear();
-            gs.resize(w.len(), 0.0);
-            for s in 0..sp.len() {
-                let (i, j) = (sp.a[s] as usize, sp.b[s] as usize);
-                let l = (x[j] - x[i]).length();
-                let e = l - sp.rest_lengths[s];
-                let k =
-                    viscera_simd::elastic_slope(e, sp.k1[s], sp.k2[s]) + sp.maxwell_stiffness[s];
-                // Across the spring its tension is a stiffness `|f| / l` that the
-                // dashpot, acting along the spring, does not damp.
-                let geo = if l > 0.0 {
-                    viscera_simd::elastic_force(e, sp.k1[s], sp.k2[s]).abs() / l
-                } else {
-                    0.0
-                };
-                let m = (w[i] * w[j]).sqrt();
-                ks[i] += (w[i] + m) * k;
-                ks[j] += (w[j] + m) * k;
-                bs[i] += (w[i] + m) * sp.b1[s];
-                bs[j] += (w[j] + m) * sp.b1[s];
-                gs[i] += (w[i] + m) * geo;
-                gs[j] += (w[j] + m) * geo;
-            }
-            // Try substep counts until one is inside the bound: at each, the dashpots
-            // are split as the step would split them at that substep length.
-            let mut n = needed;
-            for _ in 0..16 {
-                let dt = st.frame_dt / n as f32;
-                cs.clear();
-                cs.resize(w.len(), 0.0);
-                for s in 0..sp.len() {
-                    let (i, j, b1) = (sp.a[s] as usize, sp.b[s] as usize, sp.b1[s]);
-                    if b1 <= 0.0 {
-                        continue;
-                    }
-                    let stiff = |q: usize| dt * bs[q] / 2.0 > crate::solver::dashpot::AUTO_LIMIT;
-                    let implicit = match st.dashpot {
-                        crate::Dashpot::Explicit => false,
-                        crate::Dashpot::Implicit => true,
-                        crate::Dashpot::Auto => stiff(i) || stiff(j),
-                    };
-                    // Implicit dashpots widen the bound, explicit ones narrow it.
-                    let b = if implicit { b1 } else { -b1 };
-                    let m = (w[i] * w[j]).sqrt();
-                    cs[i] += (w[i] + m) * b;
-                    cs[j] += (w[j] + m) * b;
-                }
-                let mut factor = f32::INFINITY;
-                for (((&k, &c), &g), &wi) in ks.iter().zip(cs.iter()).zip(gs.iter()).zip(w) {
-                    if wi <= 0.0 {
-                        continue;
-                    }
-                    // The undamped transverse part: Δt² Σ w |f| / l ≤ 4.
-                    if g > 0.0 {
-                        let f = 2.0 / (dt * g.sqrt());
-                        if f.is_finite() {
-                            factor = factor.min(f);
-                        }
-                    }
-                    // h s² ≤ 4 + 2 c s with h = Δt² Σ w k and c = Δt Σ w b: the root
-                    // s = (c + √(c² + 4h)) / h, written as 4 / (√(c² + 4h) − c) where
-                    // c < 0 (no cancellation; with h = 0 it is the explicit dashpots'
-                    // own bound 2 / |c|).
-                    let (h, c) = (dt * dt * k, dt * c);
-                    let root = (c * c + 4.0 * h).sqrt();
-                    let f = if c < 0.0 {
-                        4.0 / (root - c)
-                    } else if h > 0.0 {
-                        (c + root) / h
-                    } else {
-                        f32::INFINITY
-                    };
-                    if f.is_finite() {
-                        factor = factor.min(f);
-                    }
-                }
-                if factor >= 1.0 || n >= st.max_substeps {
-                    break;
-                }
-                // factor > 0 wherever it is finite.
-                let next = (f64::from(n) / f64::from(factor)).ceil().min(1e6) as u32;
-                n = next.max(n + 1).min(st.max_substeps);
-            }
-            needed = needed.max(n);
-        }
-        needed
-    }
-
-    /// Where the spring pass stands against its explicit stability bounds at the
-    /// current settings (in [`crate::SpringMode::Constraint`] only the Maxwell
-    /// branches are explicit forces, so only they count).
-    #[must_use]
-    pub fn stability(&self) -> Stability {
-        let dt = self.settings.substep_dt();
-        let mut s = Stability::default();
-        // In constraint mode the springs' law and dashpots are solved in the
-        // projection: only Maxwell branches stay explicit forces.
-        let constraint = self.settings.spring_mode == crate::SpringMode::Constraint;
-        for isl in &self.sys.islands {
-            let r = isl.nodes();
-            let (sp, w) = (&isl.springs, &self.sys.nodes.inv_masses[r.clone()]);
-            // Only the dashpots that stay explicit count for the dashpot bound.
-            let mut split = crate::solver::dashpot::DashpotSplit::default();
-            split.make(&sp.params(), w, dt, self.settings.dashpot);
-            // Gershgorin bound of the mass-weighted stiffness (and dashpot) matrix: a
-            // node's springs add up, so the bound is taken per node over all its
-            // springs.
-            let n = w.len();
-            let x = &self.sys.nodes.positions[r];
-            let (mut k_row, mut k_worst, mut b_row) =
-                (vec![0.0_f32; n], vec![0.0_f32; n], vec![0.0_f32; n]);
-            for s in 0..sp.len() {
-                let (i, j) = (sp.a[s] as usize, sp.b[s] as usize);
-                let e = (x[j] - x[i]).length() - sp.rest_lengths[s];
-                let (law_now, law) = if constraint {
-                    (0.0, 0.0)
-                } else {
-                    (viscera_simd::elastic_slope(e, sp.k1[s], sp.k2[s]), sp.k2[s])
-                };
-                let k_now = law_now + sp.maxwell_stiffness[s];
-                let k = law + sp.maxwell_stiffness[s];
-                let (oi, oj) = (w[i] + (w[i] * w[j]).sqrt(), w[j] + (w[i] * w[j]).sqrt());
-                k_row[i] += oi * k_now;
-                k_row[j] += oj * k_now;
-                k_worst[i] += oi * k;
-                k_worst[j] += oj * k;
-                let b1 = if constraint {
-                    0.0
-                } else {
-                    split.b1_explicit[s]
-                };
-                b_row[i] += oi * b1;
-                b_row[j] += oj * b1;
-            }
-            for i in 0..n {
-                if w[i] > 0.0 {
-                    s.elastic = s.elastic.max(dt * dt * k_row[i] / 4.0);
-                    s.elastic_worst = s.elastic_worst.max(dt * dt * k_worst[i] / 4.0);
-                    s.dashpot = s.dashpot.max(dt * b_row[i] / 2.0);
-                }
-            }
+            let (x, w, b0) = (
+                &n.positions[r.clone()],
+                &n.inv_masses[r.clone()],
+                &n.damping[r],
+            );
+            let (now, worst) = if constraint {
+                (Slope::MaxwellOnly, Slope::MaxwellOnly)
+            } else {
+                (Slope::Current, Slope::Worst)
+            };
+            rows.fill(isl, x, w, b0, now);
+            let a = rows.ratio(isl, w, dt, mode);
+            rows.fill(isl, x, w, b0, worst);
+            let b = rows.ratio(isl, w, dt, mode);
+            s.elastic = s.elastic.max(a.elastic);
+            s.dashpot = s.dashpot.max(a.dashpot);
+            s.elastic_worst = s.elastic_worst.max(b.elastic);
         }
         s
     }

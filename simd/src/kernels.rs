@@ -50,8 +50,21 @@ impl NodeAdjacency {
     /// If a spring names a node `>= n` or there are `2³¹` springs or more.
     #[must_use]
     pub fn build(n: usize, a: &[u32], b: &[u32]) -> Self {
+        let mut adjacency = Self::default();
+        adjacency.rebuild(n, a, b, &mut Vec::new());
+        adjacency
+    }
+
+    /// [`NodeAdjacency::build`] into `self`, reusing its storage and `fill` (scratch):
+    /// once the sizes have been reached it allocates nothing.
+    ///
+    /// # Panics
+    /// As [`NodeAdjacency::build`].
+    pub fn rebuild(&mut self, n: usize, a: &[u32], b: &[u32], fill: &mut Vec<u32>) {
         assert!(a.len() < SECOND_NODE as usize, "too many springs");
-        let mut counts = vec![0u32; n + 1];
+        let counts = &mut self.offsets;
+        counts.clear();
+        counts.resize(n + 1, 0);
         for (&i, &j) in a.iter().zip(b) {
             counts[i as usize + 1] += 1;
             counts[j as usize + 1] += 1;
@@ -59,16 +72,16 @@ impl NodeAdjacency {
         for k in 0..n {
             counts[k + 1] += counts[k];
         }
-        let offsets = counts.clone();
-        let mut fill = counts;
-        let mut entries = vec![0u32; 2 * a.len()];
+        fill.clone_from(counts);
+        let entries = &mut self.entries;
+        entries.clear();
+        entries.resize(2 * a.len(), 0);
         for (s, (&i, &j)) in a.iter().zip(b).enumerate() {
             entries[fill[i as usize] as usize] = s as u32;
             fill[i as usize] += 1;
             entries[fill[j as usize] as usize] = s as u32 | SECOND_NODE;
             fill[j as usize] += 1;
         }
-        Self { offsets, entries }
     }
 
     /// Number of nodes.

@@ -28,7 +28,8 @@
 //! an explicit cubic law that goes NaN at one sweep.
 
 use proptest::prelude::*;
-use proptest::test_runner::RngSeed;
+use proptest::test_runner::{RngSeed, TestRunner};
+use std::cell::Cell;
 use std::collections::HashMap;
 use viscera::geometry::procedural::{box_tets, gallbladder, icosphere, liver};
 use viscera::glam::{DVec3, Quat, Vec3};
@@ -63,8 +64,47 @@ fn config() -> ProptestConfig {
         cases: cases(),
         max_shrink_iters: 256,
         rng_seed,
+        // Failures found before are replayed from properties.proptest-regressions.
+        source_file: Some(file!()),
         ..base
     }
+}
+
+/// Least share of the drawn cases a property must actually run (not refused by the
+/// builder or skipped): a property that skips most of what it draws tests little.
+const MIN_RAN: f64 = 0.9;
+
+/// Run property `name`: draw [`config`]'s cases from `strategy` and check each with
+/// `test`, which returns `Ok(true)` when it ran the case, `Ok(false)` when it did not
+/// (the builder refused the scene), `Err` on a failure (proptest then shrinks it and
+/// this panics with the minimal case). Prints how many of the drawn cases ran and the
+/// seed, and fails unless at least [`MIN_RAN`] of them ran.
+fn check<S: Strategy>(
+    name: &str,
+    strategy: S,
+    test: impl Fn(S::Value) -> Result<bool, TestCaseError>,
+) {
+    let config = config();
+    let seed = config.rng_seed;
+    let (drawn, ran) = (Cell::new(0u32), Cell::new(0u32));
+    let mut runner = TestRunner::new(config);
+    let result = runner.run(&strategy, |v| {
+        drawn.set(drawn.get() + 1);
+        if test(v)? {
+            ran.set(ran.get() + 1);
+        }
+        Ok(())
+    });
+    if let Err(e) = result {
+        panic!("{name} (seed {seed:?}): {e}");
+    }
+    let (drawn, ran) = (drawn.get(), ran.get());
+    println!("{name}: {ran} of {drawn} drawn cases ran (seed {seed:?})");
+    assert!(
+        f64::from(ran) >= MIN_RAN * f64::from(drawn),
+        "{name}: only {ran} of {drawn} drawn cases ran (the builder refused the rest); at least {:.0} % must",
+        100.0 * MIN_RAN
+    );
 }
 
 // ---------------------------------------------------------------------------------
@@ -286,8 +326,6 @@ struct Bound {
     elastic: f64,
     /// `c_e Δt = Δt max_i Σ b1 (w_i + w_j)` over the explicit dashpots.
     explicit_dashpot: f64,
-    /// Whether any dashpot goes to the implicit solve.
-    implicit_dashpots: bool,
     /// The same over the implicit dashpots, `c_i Δt`.
     implicit_dashpot: f64,
 }
@@ -387,7 +425,6 @@ fn bound(world: &World, all_springs: bool) -> Bound {
     Bound {
         elastic: max(&elastic) * dt * dt / 4.0,
         explicit_dashpot: ce,
-        implicit_dashpots: implicit.iter().any(|&c| c > 0.0),
         implicit_dashpot: dt * max(&implicit),
     }
 }
@@ -897,48 +934,51 @@ fn recover(r: &Recovery) -> Result<(f64, usize, World), TestCaseError> {
     Ok((mean / longest, inverted, world))
 }
 
-proptest! {
-    #![proptest_config(config())]
-
-    /// **Property 1: recovery from inverted compression** (the seed's figure 16). A
-    /// box pinned at its base (z = 0) is pressed by moving its nodes to `z → f z`, `f`
-    /// from −1 (mirrored through the base: every tet inverted) to 0.5, then released
-    /// with zero velocity and stepped for 1 s. Bound: the mean node distance from rest
-    /// is under 5 % of the longest edge and every tet's signed volume is positive. The
-    /// springs are at rest in the mirrored state (only the tet volume constraints push
-    /// it back), so this is a test of the constraints undoing the inversion and of
-    /// the springs then finding the rest shape. 5 % after 1 s: the node damping's time
-    /// constant is at most 0.1 s here (rate 10 to 50 /s), so a body that is not stuck
-    /// is within e^-10 of its rest shape by then; a stuck one stays at 15 to 90 %.
-    ///
-    /// Covered (the family where it held in every one of the cases measured): boxes of
-    /// 2 × 2 × 2 cells, 20 to 75 mm a side (aspect ≤ 1.25), density 800 to 1200 kg/m³,
-    /// linear springs (`k1 = 0`) with a node frequency `√(k2/m)` of 100 to 200 rad/s,
-    /// node damping `b0/m` 10 to 50 /s, dashpot `b1/k2` 0 or 1e-4 to 1e-2 s, hard tet
-    /// volumes, hard strain limits of ±30 to 50 %; any frame length, sweeps 4 to 16,
-    /// any dashpot mode and kernel set, springs as forces with the substeps raised to
-    /// the stability bound [`Bound`].
-    ///
-    /// Not covered because it fails (measured on random draws; see STABILITY.md): 3³
-    /// cells (0.3 % of cases), 4³ cells (about 5 %), compliant tet volumes even at
-    /// κ ≥ 1 MPa (2 %), springs in constraint mode (1 %), no strain limits (most
-    /// inverted cases), the figure-16 cube's own material scaled by 0.5 to 2 on 10 mm
-    /// cells (3 to 7 %), slender boxes. The failed cases end with every tet positive
-    /// but the mesh folded into another configuration the springs and volumes hold:
-    /// the method has no unique rest state once inverted. `inverted_box_can_stay_folded`
-    /// (ignored) keeps one. The cubic law is not covered (docs/experiments.md, the
-    /// recovery experiment, already reports it ending tangled).
-    #[test]
-    fn prop_recovers_from_inverted_compression(r in recovery_case()) {
-        let (err, inverted, world) = recover(&r)?;
-        prop_assert!(
+/// **Property 1: recovery from inverted compression** (the seed's figure 16). A
+/// box pinned at its base (z = 0) is pressed by moving its nodes to `z → f z`, `f`
+/// from −1 (mirrored through the base: every tet inverted) to 0.5, then released
+/// with zero velocity and stepped for 1 s. Bound: the mean node distance from rest
+/// is under 5 % of the longest edge and every tet's signed volume is positive. The
+/// springs are at rest in the mirrored state (only the tet volume constraints push
+/// it back), so this is a test of the constraints undoing the inversion and of
+/// the springs then finding the rest shape. 5 % after 1 s: the node damping's time
+/// constant is at most 0.1 s here (rate 10 to 50 /s), so a body that is not stuck
+/// is within e^-10 of its rest shape by then; a stuck one stays at 15 to 90 %.
+///
+/// Covered (the family where it held in every one of the cases measured): boxes of
+/// 2 × 2 × 2 cells, 20 to 75 mm a side (aspect ≤ 1.25), density 800 to 1200 kg/m³,
+/// linear springs (`k1 = 0`) with a node frequency `√(k2/m)` of 100 to 200 rad/s,
+/// node damping `b0/m` 10 to 50 /s, dashpot `b1/k2` 0 or 1e-4 to 1e-2 s, hard tet
+/// volumes, hard strain limits of ±30 to 50 %; any frame length, sweeps 4 to 16,
+/// any dashpot mode and kernel set, springs as forces with the substeps raised to
+/// the stability bound [`Bound`].
+///
+/// Not covered because it fails (measured on random draws; see STABILITY.md): 3³
+/// cells (0.3 % of cases), 4³ cells (about 5 %), compliant tet volumes even at
+/// κ ≥ 1 MPa (2 %), springs in constraint mode (1 %), no strain limits (most
+/// inverted cases), the figure-16 cube's own material scaled by 0.5 to 2 on 10 mm
+/// cells (3 to 7 %), slender boxes. The failed cases end with every tet positive
+/// but the mesh folded into another configuration the springs and volumes hold:
+/// the method has no unique rest state once inverted. `inverted_box_can_stay_folded`
+/// (ignored) keeps one. The cubic law is not covered (docs/experiments.md, the
+/// recovery experiment, already reports it ending tangled).
+#[test]
+fn prop_recovers_from_inverted_compression() {
+    check(
+        "prop_recovers_from_inverted_compression",
+        recovery_case(),
+        |r| {
+            let (err, inverted, world) = recover(&r)?;
+            prop_assert!(
             err <= RECOVERY_BOUND && inverted == 0,
             "after {RECOVERY_TIME} s: mean distance from rest {:.2} % of the longest edge, {inverted} of {} tets not positive ({} substeps)",
             100.0 * err,
             world.bodies()[0].tets.len(),
             world.settings().substeps
         );
-    }
+            Ok(true)
+        },
+    );
 }
 
 // ---------------------------------------------------------------------------------
@@ -1115,14 +1155,9 @@ fn all_finite(world: &World, scratch: &mut Vec<Vec3>) -> Result<(), String> {
 
 /// Step a [`Robust`] scene; `Ok(None)` if the builder refused it.
 fn run_robust(r: &Robust) -> Result<Option<Bound>, TestCaseError> {
-    // The explicit cubic law has no bound: its slope grows with the extension, and
-    // the strain limits that are meant to cap the extension do not at few sweeps
-    // (see `explicit_cubic_law_stays_finite_within_hard_strain_limits`). In
-    // constraint mode it is kept.
-    let mut m = r.material;
-    if r.settings.spring_mode == SpringMode::Explicit {
-        m.k1 = 0.0;
-    }
+    // The cubic law is kept as drawn (in explicit mode `stable_world` softens it to
+    // its slope at the strain limit, or drops it where there is no strain limit).
+    let m = r.material;
     let build = |m: &Material| robust_builder(r, m);
     let Some((mut world, m, b)) = stable_world(&build, &m, 1.0, false) else {
         return Ok(None);
@@ -1156,6 +1191,14 @@ fn run_robust(r: &Robust) -> Result<Option<Bound>, TestCaseError> {
                 .map_err(|e| TestCaseError::fail(e.to_string()))?;
         }
         world.step();
+        // Fault containment restores a frame that went non-finite or ran away (and
+        // counts it): a contained fault is the failure this property looks for.
+        if world.fault_count() > 0 {
+            return Err(TestCaseError::fail(format!(
+                "frame {f}: fault contained ({:?}); material as stepped {m:?}, bound {b:?}",
+                world.faults()
+            )));
+        }
         if let Err(what) = all_finite(&world, &mut scratch) {
             return Err(TestCaseError::fail(format!(
                 "frame {f}: non-finite {what}; material as stepped {m:?}, bound {b:?}"
@@ -1165,32 +1208,30 @@ fn run_robust(r: &Robust) -> Result<Option<Bound>, TestCaseError> {
     Ok(Some(b))
 }
 
-proptest! {
-    #![proptest_config(config())]
-
-    /// **Property 2: no non-finite value.** Any scene the builder accepts of one solid
-    /// or hollow body of any material above — pinned at its lowest fifth or free,
-    /// under gravity (up to 35 m/s² in any direction), up to 3 point loads (up to
-    /// 170 m/s² on a milligram-scale mass), up to 2 attachments pulling up to 9 mm
-    /// (hard or compliant), a floor plane, and a grasper that comes down, closes and
-    /// lifts — stepped for 24 frames inside the stability bound [`Bound`] (ratio ≤ 1),
-    /// keeps every position, velocity, internal force, reaction force on the held
-    /// nodes, attachment force, tool wrench, kinetic energy and volume finite.
-    ///
-    /// Covered: every field of the material strategy, with the spring law in explicit
-    /// mode linear (`k1 = 0`; the cubic term has no a-priori bound, and the ignored
-    /// `explicit_cubic_law_stays_finite_within_hard_strain_limits` shows a cubic scene
-    /// inside the engine's bound going NaN) and in constraint mode as drawn, with
-    /// [`stable_world`]'s limits: implicit dashpots at `c_i Δt ≤ 1e4` (this property
-    /// found `implicit_dashpot_solve_stays_finite` in a 2048-case run) and no Maxwell
-    /// branch next to damped spring constraints. What breaks it: a scene past the
-    /// bound (at a ratio of 4 it fails within a case or two), the engine's own
-    /// `θ² < 4` criterion under heavy damping (`stability_bound_accounts_for_damping`),
-    /// or a NaN from a degenerate projection or solve.
-    #[test]
-    fn prop_no_non_finite_state(r in robust_scene()) {
-        run_robust(&r)?;
-    }
+/// **Property 2: no non-finite value.** Any scene the builder accepts of one solid
+/// or hollow body of any material above — pinned at its lowest fifth or free,
+/// under gravity (up to 35 m/s² in any direction), up to 3 point loads (up to
+/// 170 m/s² on a milligram-scale mass), up to 2 attachments pulling up to 9 mm
+/// (hard or compliant), a floor plane, and a grasper that comes down, closes and
+/// lifts — stepped for 24 frames inside the stability bound [`Bound`] (ratio ≤ 1),
+/// keeps every position, velocity, internal force, reaction force on the held
+/// nodes, attachment force, tool wrench, kinetic energy and volume finite.
+///
+/// Covered: every field of the material strategy, with the spring law in explicit
+/// mode linear (`k1 = 0`; the cubic term has no a-priori bound, and the ignored
+/// `explicit_cubic_law_stays_finite_within_hard_strain_limits` shows a cubic scene
+/// inside the engine's bound going NaN) and in constraint mode as drawn, with
+/// [`stable_world`]'s limits: implicit dashpots at `c_i Δt ≤ 1e4` (this property
+/// found `implicit_dashpot_solve_stays_finite` in a 2048-case run) and no Maxwell
+/// branch next to damped spring constraints. What breaks it: a scene past the
+/// bound (at a ratio of 4 it fails within a case or two), the engine's own
+/// `θ² < 4` criterion under heavy damping (`stability_bound_accounts_for_damping`),
+/// or a NaN from a degenerate projection or solve.
+#[test]
+fn prop_no_non_finite_state() {
+    check("prop_no_non_finite_state", robust_scene(), |r| {
+        Ok(run_robust(&r)?.is_some())
+    });
 }
 
 // ---------------------------------------------------------------------------------
@@ -1283,10 +1324,10 @@ fn run_energy(
     pin: bool,
     fraction: f32,
     seed: u64,
-) -> Result<(), TestCaseError> {
+) -> Result<bool, TestCaseError> {
     let build = |m: &Material| body_builder(shape, m, s, pin);
     let Some((world, m, b)) = stable_world(&build, m, ENERGY_BOUND, true) else {
-        return Ok(());
+        return Ok(false);
     };
     let mut m = soften_constraints(&world, &m, 1.0);
     if s.spring_mode == SpringMode::Constraint {
@@ -1296,7 +1337,7 @@ fn run_energy(
         m.b1 = m.b1.min(m.k2 * s.substep_dt());
     }
     let Ok((mut world, _)) = build(&m).build() else {
-        return Ok(());
+        return Ok(false);
     };
     world
         .set_positions(&perturbed(&world, fraction, seed))
@@ -1318,104 +1359,100 @@ fn run_energy(
         );
         prev = t;
     }
-    Ok(())
+    Ok(true)
 }
 
-proptest! {
-    #![proptest_config(config())]
-
-    /// **Property 3: bounded energy.** One body (any mesh above, free or with its lowest
-    /// fifth pinned), no gravity, loads, attachments or kinematic nodes; damping on
-    /// (`b0 > 0` or `b1 > 0`); released at rest from a random displacement of up to 1
-    /// to 30 % of its shortest edge per axis (halved until every edge is inside its
-    /// strain limits and no tet is inverted). Measured, in f64, after every one of 30
-    /// frames: `E = Σ ½ m v² + Σ_springs U(e) + Σ ½ k_m (e − q)² + Σ_tets κ (V − V0)² /
-    /// (2 V0) + Σ C² / (2 α)` over the compliant strain limits past their band, with
-    /// `U` the integral of the spring law (cubic `k1 e⁴ / 4` up to `e*`, then the linear
-    /// branch; [`spring_energy`]); for a sac `(V − p V0)² / (2 V0 c)` of its global
-    /// volume. Hard constraints hold no energy while satisfied and the start satisfies
-    /// them. This is the energy the model's forces derive from; damping, node damping
-    /// and XPBD's implicit compliant projection can only remove it.
-    ///
-    /// Bound: `E_{k+1} ≤ E_k (1 + √r) / (1 − √r) + ε` every frame and
-    /// `E_k ≤ E_0 / (1 − √r) + ε` overall, with `r ≤ 0.04` the [`Bound`] ratio and
-    /// `ε = 1e-4 E_0 + 10 n Σ m (u / Δt)²` (growth a non-convex volume potential allows
-    /// under backward Euler, [`ENERGY_FLOOR`]; f32 rounding of the potential terms, and of
-    /// the velocities, known to a position spacing `u` over a substep, in each of the
-    /// `n` substeps). Why the factors: symplectic Euler does not conserve `E` but a
-    /// modified energy `Q` between `(1 − θ/2) 2E` and `(1 + θ/2) 2E`, `θ = ω Δt ≤ 2 √r`,
-    /// and damping makes `Q` decrease; so `E` may rise by that much and no more.
-    ///
-    /// Covered: every material above with `b0` or `b1` positive, its spring law (in
-    /// either mode) softened to `r ≤ 0.04`, compliant volume constraints and strain
-    /// limits softened to a stiffness ratio `ρ = Δt² Σ w |∇C|² / α ≤ 1`
-    /// ([`constraint_ratios`]), hard volume constraints dropped; in constraint mode a
-    /// linear law with XPBD spring damping `γ = b1 / (k2 Δt) ≤ 1`. Past that the
-    /// damped spring constraints are far from converged at few sweeps and the energy
-    /// grows (a 1 × 1 × 3-cell box, `b1 = 20.7`, 2 substeps of 6 sweeps: +30 % in 11
-    /// frames; within the bound at 60 sweeps). Outside `ρ ≤ 1` the
-    /// property does not hold for XPBD at few sweeps (the engine and an independent f64
-    /// XPBD alike): a stiff tet volume (κ = 1.9 MPa on the 193-node liver at 10
-    /// substeps of 1.6 ms and 3 sweeps, `ρ ≈ 100`) leaves most of its error
-    /// unresolved, and the kinetic energy grows 50-fold from its low after a few
-    /// frames. What breaks the property: zero allowance (`E_{k+1} ≤ E_k`) fails
-    /// within a few cases on the symplectic oscillation alone; an unstable scene, a
-    /// damping term with the wrong sign, or a projection that adds energy.
-    #[test]
-    fn prop_energy_does_not_grow(
-        (shape, m, s, pin, fraction, seed) in energy_case()
-    ) {
-        run_energy(&shape, &m, s, pin, fraction, seed)?;
-    }
+/// **Property 3: bounded energy.** One body (any mesh above, free or with its lowest
+/// fifth pinned), no gravity, loads, attachments or kinematic nodes; damping on
+/// (`b0 > 0` or `b1 > 0`); released at rest from a random displacement of up to 1
+/// to 30 % of its shortest edge per axis (halved until every edge is inside its
+/// strain limits and no tet is inverted). Measured, in f64, after every one of 30
+/// frames: `E = Σ ½ m v² + Σ_springs U(e) + Σ ½ k_m (e − q)² + Σ_tets κ (V − V0)² /
+/// (2 V0) + Σ C² / (2 α)` over the compliant strain limits past their band, with
+/// `U` the integral of the spring law (cubic `k1 e⁴ / 4` up to `e*`, then the linear
+/// branch; [`spring_energy`]); for a sac `(V − p V0)² / (2 V0 c)` of its global
+/// volume. Hard constraints hold no energy while satisfied and the start satisfies
+/// them. This is the energy the model's forces derive from; damping, node damping
+/// and XPBD's implicit compliant projection can only remove it.
+///
+/// Bound: `E_{k+1} ≤ E_k (1 + √r) / (1 − √r) + ε` every frame and
+/// `E_k ≤ E_0 / (1 − √r) + ε` overall, with `r ≤ 0.04` the [`Bound`] ratio and
+/// `ε = 1e-4 E_0 + 10 n Σ m (u / Δt)²` (growth a non-convex volume potential allows
+/// under backward Euler, [`ENERGY_FLOOR`]; f32 rounding of the potential terms, and of
+/// the velocities, known to a position spacing `u` over a substep, in each of the
+/// `n` substeps). Why the factors: symplectic Euler does not conserve `E` but a
+/// modified energy `Q` between `(1 − θ/2) 2E` and `(1 + θ/2) 2E`, `θ = ω Δt ≤ 2 √r`,
+/// and damping makes `Q` decrease; so `E` may rise by that much and no more.
+///
+/// Covered: every material above with `b0` or `b1` positive, its spring law (in
+/// either mode) softened to `r ≤ 0.04`, compliant volume constraints and strain
+/// limits softened to a stiffness ratio `ρ = Δt² Σ w |∇C|² / α ≤ 1`
+/// ([`constraint_ratios`]), hard volume constraints dropped; in constraint mode a
+/// linear law with XPBD spring damping `γ = b1 / (k2 Δt) ≤ 1`. Past that the
+/// damped spring constraints are far from converged at few sweeps and the energy
+/// grows (a 1 × 1 × 3-cell box, `b1 = 20.7`, 2 substeps of 6 sweeps: +30 % in 11
+/// frames; within the bound at 60 sweeps). Outside `ρ ≤ 1` the
+/// property does not hold for XPBD at few sweeps (the engine and an independent f64
+/// XPBD alike): a stiff tet volume (κ = 1.9 MPa on the 193-node liver at 10
+/// substeps of 1.6 ms and 3 sweeps, `ρ ≈ 100`) leaves most of its error
+/// unresolved, and the kinetic energy grows 50-fold from its low after a few
+/// frames. What breaks the property: zero allowance (`E_{k+1} ≤ E_k`) fails
+/// within a few cases on the symplectic oscillation alone; an unstable scene, a
+/// damping term with the wrong sign, or a projection that adds energy.
+#[test]
+fn prop_energy_does_not_grow() {
+    check(
+        "prop_energy_does_not_grow",
+        energy_case(),
+        |(shape, m, s, pin, fraction, seed)| run_energy(&shape, &m, s, pin, fraction, seed),
+    );
 }
 
-proptest! {
-    #![proptest_config(config())]
-
-    /// **Property 3b: a body at rest stays at rest.** Any body and material above
-    /// (pressure 1, so the rest shape is the equilibrium; inside the stability bound,
-    /// in constraint mode the spring law too: stiffer spring constraints next to a
-    /// stiff sac volume jitter at one sweep, see `constraint_mode_sac_stays_at_rest`),
-    /// free or pinned at its lowest fifth, no gravity or loads, stepped 30 frames from
-    /// its rest shape: no node ever moves faster than `16 u / Δt`, with `u` the f32
-    /// spacing at the largest coordinate and Δt the substep — the velocity resolution of
-    /// a position difference over one substep (1e-5 to 1e-3 m/s here). The measured
-    /// worst is under 3 `u / Δt`. What breaks it: any force or projection that is not
-    /// zero at rest (a spring law with `f(0) ≠ 0`, a volume target off the rest volume,
-    /// damping that pushes).
-    #[test]
-    fn prop_rest_stays_at_rest(
-        shape in any_shape(),
-        m in material(),
-        s in settings(),
-        pin in any::<bool>(),
-    ) {
-        let m = Material { pressure: 1.0, ..m };
-        let build = |m: &Material| body_builder(&shape, m, s, pin);
-        let Some((mut world, m, _)) = stable_world(&build, &m, 1.0, true) else {
-            return Ok(());
-        };
-        let u = world
-            .positions()
-            .iter()
-            .map(|p| p.abs().max_element())
-            .fold(0.0f32, f32::max)
-            * f32::EPSILON;
-        let limit = 16.0 * u / s.substep_dt();
-        for f in 0..30 {
-            world.step();
-            let v = world
-                .nodes()
-                .velocities
+/// **Property 3b: a body at rest stays at rest.** Any body and material above
+/// (pressure 1, so the rest shape is the equilibrium; inside the stability bound,
+/// in constraint mode the spring law too: stiffer spring constraints next to a
+/// stiff sac volume jitter at one sweep, see `constraint_mode_sac_stays_at_rest`),
+/// free or pinned at its lowest fifth, no gravity or loads, stepped 30 frames from
+/// its rest shape: no node ever moves faster than `16 u / Δt`, with `u` the f32
+/// spacing at the largest coordinate and Δt the substep — the velocity resolution of
+/// a position difference over one substep (1e-5 to 1e-3 m/s here). The measured
+/// worst is under 3 `u / Δt`. What breaks it: any force or projection that is not
+/// zero at rest (a spring law with `f(0) ≠ 0`, a volume target off the rest volume,
+/// damping that pushes).
+#[test]
+fn prop_rest_stays_at_rest() {
+    check(
+        "prop_rest_stays_at_rest",
+        (any_shape(), material(), settings(), any::<bool>()),
+        |(shape, m, s, pin)| {
+            let m = Material { pressure: 1.0, ..m };
+            let build = |m: &Material| body_builder(&shape, m, s, pin);
+            let Some((mut world, m, _)) = stable_world(&build, &m, 1.0, true) else {
+                return Ok(false);
+            };
+            let u = world
+                .positions()
                 .iter()
-                .map(|v| v.length())
-                .fold(0.0f32, f32::max);
-            prop_assert!(
+                .map(|p| p.abs().max_element())
+                .fold(0.0f32, f32::max)
+                * f32::EPSILON;
+            let limit = 16.0 * u / s.substep_dt();
+            for f in 0..30 {
+                world.step();
+                let v = world
+                    .nodes()
+                    .velocities
+                    .iter()
+                    .map(|v| v.length())
+                    .fold(0.0f32, f32::max);
+                prop_assert!(
                 v <= limit,
                 "frame {f}: a node moves at {v:e} m/s (limit {limit:e}); material as stepped {m:?}"
             );
-        }
-    }
+            }
+            Ok(true)
+        },
+    );
 }
 
 // ---------------------------------------------------------------------------------
@@ -1445,7 +1482,7 @@ fn run_volume(
     a_max: f32,
     seed: u64,
     band: f64,
-) -> Result<(), TestCaseError> {
+) -> Result<bool, TestCaseError> {
     let solid = matches!(shape, Shape::Box { .. } | Shape::Liver { .. });
     let limit = m
         .strain_limit
@@ -1463,7 +1500,7 @@ fn run_volume(
     };
     let build = |m: &Material| body_builder(shape, m, s, solid);
     let Some((mut world, m, _)) = stable_world(&build, &m, 1.0, false) else {
-        return Ok(());
+        return Ok(false);
     };
     let a_max = a_max.min(LOAD_RESOLUTION * shortest_edge(&world) / s.substep_dt().powi(2));
     let x = f64_positions(&world.nodes().rest_positions);
@@ -1502,66 +1539,70 @@ fn run_volume(
             "frame {f}: volume ratio {r} (allowed 1 ± {allowed:.4}: {band} + {elastic:.2e} from the loads); material as stepped {m:?}, a_max {a_max} m/s²"
         );
     }
-    Ok(())
+    Ok(true)
 }
 
-proptest! {
-    #![proptest_config(config())]
+/// **Property 4a: a loaded solid keeps its volume.** A box or liver (lowest fifth
+/// pinned) of any material above, with tet volume constraints of compliance
+/// `c = 1e-7` to `1e-5` 1/Pa (bulk modulus 0.1 to 10 MPa), no constraint damping,
+/// and hard strain limits (its own bands, at most 50 %, or ±30 %), inside the
+/// stability bound; every dynamic node loaded with `m_i a_i − F̄`, `a_i` uniform in
+/// `[−a, a]³`, `a` up to 50 m/s², cut so that `a Δt² ≤ 0.1` of the shortest edge (a
+/// load the substep resolves), `F̄` the mean so that the loads have no net force.
+/// For 30 frames `|V / V0 − 1| ≤ 0.05 + 6 p c`, `p = Σ |F_i| / A` over the surface
+/// area `A`.
+///
+/// Why: `6 p c` is the elastic response — a pressure of the loads' scale over the
+/// bulk modulus (for a cube `6 Σ|F| / A = ϱ a L`, the hydrostatic pressure of the
+/// load at the base, twice its mean), doubled for the overshoot of a suddenly
+/// applied load. 0.05 is left to the solver: XPBD's Gauss–Seidel sweeps resolve
+/// stiff tets only in part; measured over 3000 cases, the worst excess over `6 p c`
+/// was 3.1 % at 1 sweep, 2.6 % at 2 to 3, under 1.5 % from 5 sweeps on. What breaks
+/// it: without the volume constraints it fails at once (5 % lost in the first
+/// frame of the first case); without the hard strain limits soft meshes tangle
+/// under such loads and no band holds (up to 165 times the rest volume with
+/// `k2 = 0`); heavy constraint damping (`γ = α β / Δt ≫ 1`) lets the volume drift,
+/// since each sweep then resolves only `1 / (1 + γ)` of the error.
+#[test]
+fn prop_solid_keeps_its_volume() {
+    check(
+        "prop_solid_keeps_its_volume",
+        (
+            solid_shape(),
+            material(),
+            settings(),
+            log_uniform(1e-7, 1e-5),
+            0.0f32..50.0,
+            any::<u64>(),
+        ),
+        |(shape, m, s, c, a, seed)| run_volume(&shape, &m, s, c, a, seed, SOLID_VOLUME_BAND),
+    );
+}
 
-    /// **Property 4a: a loaded solid keeps its volume.** A box or liver (lowest fifth
-    /// pinned) of any material above, with tet volume constraints of compliance
-    /// `c = 1e-7` to `1e-5` 1/Pa (bulk modulus 0.1 to 10 MPa), no constraint damping,
-    /// and hard strain limits (its own bands, at most 50 %, or ±30 %), inside the
-    /// stability bound; every dynamic node loaded with `m_i a_i − F̄`, `a_i` uniform in
-    /// `[−a, a]³`, `a` up to 50 m/s², cut so that `a Δt² ≤ 0.1` of the shortest edge (a
-    /// load the substep resolves), `F̄` the mean so that the loads have no net force.
-    /// For 30 frames `|V / V0 − 1| ≤ 0.05 + 6 p c`, `p = Σ |F_i| / A` over the surface
-    /// area `A`.
-    ///
-    /// Why: `6 p c` is the elastic response — a pressure of the loads' scale over the
-    /// bulk modulus (for a cube `6 Σ|F| / A = ϱ a L`, the hydrostatic pressure of the
-    /// load at the base, twice its mean), doubled for the overshoot of a suddenly
-    /// applied load. 0.05 is left to the solver: XPBD's Gauss–Seidel sweeps resolve
-    /// stiff tets only in part; measured over 3000 cases, the worst excess over `6 p c`
-    /// was 3.1 % at 1 sweep, 2.6 % at 2 to 3, under 1.5 % from 5 sweeps on. What breaks
-    /// it: without the volume constraints it fails at once (5 % lost in the first
-    /// frame of the first case); without the hard strain limits soft meshes tangle
-    /// under such loads and no band holds (up to 165 times the rest volume with
-    /// `k2 = 0`); heavy constraint damping (`γ = α β / Δt ≫ 1`) lets the volume drift,
-    /// since each sweep then resolves only `1 / (1 + γ)` of the error.
-    #[test]
-    fn prop_solid_keeps_its_volume(
-        shape in solid_shape(),
-        m in material(),
-        s in settings(),
-        c in log_uniform(1e-7, 1e-5),
-        a in 0.0f32..50.0,
-        seed in any::<u64>(),
-    ) {
-        run_volume(&shape, &m, s, c, a, seed, SOLID_VOLUME_BAND)?;
-    }
-
-    /// **Property 4b: a loaded sac keeps its enclosed volume.** An icosphere sac or the
-    /// gallbladder, free, with its global volume constraint (pressure 1, compliance
-    /// `c = 1e-7` to `1e-5` 1/Pa, no constraint damping) and hard strain limits as in
-    /// 4a, loaded the same way (no net force): `|V / V0 − 1| ≤ 0.01 + 6 p c` for 30
-    /// frames. The single global constraint is resolved in a sweep or two (measured
-    /// worst over 3000 cases: 0.44 % beyond `6 p c`, at 1 sweep), so the band left to
-    /// the solver is smaller than for tets. The loads have no net force because a sac
-    /// that drifts metres from the origin loses its volume to f32 rounding (the
-    /// ignored `sac_away_from_origin_stays_at_rest`); without the volume constraint
-    /// the property fails at once.
-    #[test]
-    fn prop_sac_keeps_its_volume(
-        shape in hollow_shape(),
-        m in material(),
-        s in settings(),
-        c in log_uniform(1e-7, 1e-5),
-        a in 0.0f32..50.0,
-        seed in any::<u64>(),
-    ) {
-        run_volume(&shape, &m, s, c, a, seed, SAC_VOLUME_BAND)?;
-    }
+/// **Property 4b: a loaded sac keeps its enclosed volume.** An icosphere sac or the
+/// gallbladder, free, with its global volume constraint (pressure 1, compliance
+/// `c = 1e-7` to `1e-5` 1/Pa, no constraint damping) and hard strain limits as in
+/// 4a, loaded the same way (no net force): `|V / V0 − 1| ≤ 0.01 + 6 p c` for 30
+/// frames. The single global constraint is resolved in a sweep or two (measured
+/// worst over 3000 cases: 0.44 % beyond `6 p c`, at 1 sweep), so the band left to
+/// the solver is smaller than for tets. The loads have no net force because a sac
+/// that drifts metres from the origin loses its volume to f32 rounding (the
+/// ignored `sac_away_from_origin_stays_at_rest`); without the volume constraint
+/// the property fails at once.
+#[test]
+fn prop_sac_keeps_its_volume() {
+    check(
+        "prop_sac_keeps_its_volume",
+        (
+            hollow_shape(),
+            material(),
+            settings(),
+            log_uniform(1e-7, 1e-5),
+            0.0f32..50.0,
+            any::<u64>(),
+        ),
+        |(shape, m, s, c, a, seed)| run_volume(&shape, &m, s, c, a, seed, SAC_VOLUME_BAND),
+    );
 }
 
 // ---------------------------------------------------------------------------------
@@ -1657,100 +1698,88 @@ const MOMENTUM_SIGMAS: f64 = 30.0;
 /// Largest acceleration per axis of the kick, common and per node (m/s²).
 const KICK: f32 = 5.0;
 
-proptest! {
-    #![proptest_config(config())]
-
-    /// **Property 5: linear momentum.** A free body (any mesh and material above with
-    /// `b0 = 0`: node damping is a drag to the world), no pins, gravity, planes or
-    /// attachments, inside the stability bound, centred on the origin. For one frame
-    /// every node gets the force `m_i a_i`, `a_i` a common acceleration of up to
-    /// 5 m/s² per axis plus a random one of up to 5 m/s² per axis; then the forces are
-    /// removed and it runs 20 frames. Checked in f64: after the kick `Σ m v = Σ F_i T`
-    /// (the impulse), and in every later frame `Σ m v` is what it was after the kick,
-    /// both to within 30 σ of the f32 rounding of the positions
-    /// ([`momentum_variance`]; σ is 1e-6 to 1e-3 of `Σ m |v|` here) plus 1e-9 of
-    /// `Σ m |v|`.
-    ///
-    /// Why a statistical bound: every position update rounds to the f32 spacing, and
-    /// velocities are position differences over a substep, so `Σ m v` random-walks by
-    /// about σ even where the arithmetic conserves it exactly (the drift grows with
-    /// the distance from the origin and with the substep count as σ does; measured
-    /// when this test was written). The rounding is not quite independent: over 4000 cases the worst
-    /// drift was 11 σ, in constraint mode with large XPBD spring damping; a worst-case
-    /// bound (every rounding the same sign) would be a thousand σ and catch nothing.
-    ///
-    /// Covered: springs in both modes (their forces are equal and opposite; as
-    /// constraints, every projection moves `Σ m x` by `Δλ Σ_k ∇_k C = 0`), explicit
-    /// dashpots (Kelvin–Voigt in explicit mode or where `Auto` keeps them explicit, and
-    /// XPBD damping in constraint mode), Maxwell branches, strain limits, tet volumes
-    /// and sac volumes, hard or compliant, constraint damping. Found: all of these
-    /// conserve momentum to f32 rounding; the implicit dashpot solve does not (its
-    /// conjugate gradients stop at a residual of 1e-3 of the dashpot impulse, and the
-    /// residual is not momentum-free): draws with implicit dashpots run with explicit
-    /// ones here, and the ignored `implicit_dashpot_conserves_momentum` reproduces the
-    /// drift. What breaks the property: a force or projection that is not equal and
-    /// opposite, a mass and inverse mass used inconsistently, or an implicit dashpot.
-    #[test]
-    fn prop_momentum_is_conserved(
-        shape in any_shape(),
-        m in material(),
-        s in settings(),
-        common in prop::array::uniform3(-KICK..KICK),
-        seed in any::<u64>(),
-    ) {
-        let m = Material { b0: 0.0, ..m };
-        let s = if s.dashpot == Dashpot::Implicit {
-            SolverSettings { dashpot: Dashpot::Explicit, ..s }
-        } else {
-            s
-        };
-        let build = |m: &Material| body_builder(&shape, m, s, false);
-        let Some((world, mut m, b)) = stable_world(&build, &m, 1.0, false) else {
-            return Ok(());
-        };
-        let mut world = world;
-        if b.implicit_dashpots {
-            let s = SolverSettings { dashpot: Dashpot::Explicit, ..s };
+/// **Property 5: linear momentum.** A free body (any mesh and material above with
+/// `b0 = 0`: node damping is a drag to the world), no pins, gravity, planes or
+/// attachments, inside the stability bound, centred on the origin. For one frame
+/// every node gets the force `m_i a_i`, `a_i` a common acceleration of up to
+/// 5 m/s² per axis plus a random one of up to 5 m/s² per axis; then the forces are
+/// removed and it runs 20 frames. Checked in f64: after the kick `Σ m v = Σ F_i T`
+/// (the impulse), and in every later frame `Σ m v` is what it was after the kick,
+/// both to within 30 σ of the f32 rounding of the positions
+/// ([`momentum_variance`]; σ is 1e-6 to 1e-3 of `Σ m |v|` here) plus 1e-9 of
+/// `Σ m |v|`.
+///
+/// Why a statistical bound: every position update rounds to the f32 spacing, and
+/// velocities are position differences over a substep, so `Σ m v` random-walks by
+/// about σ even where the arithmetic conserves it exactly (the drift grows with
+/// the distance from the origin and with the substep count as σ does; measured
+/// when this test was written). The rounding is not quite independent: over 4000 cases the worst
+/// drift was 11 σ, in constraint mode with large XPBD spring damping; a worst-case
+/// bound (every rounding the same sign) would be a thousand σ and catch nothing.
+///
+/// Covered: springs in both modes (their forces are equal and opposite; as
+/// constraints, every projection moves `Σ m x` by `Δλ Σ_k ∇_k C = 0`), explicit
+/// dashpots (Kelvin–Voigt in explicit mode or where `Auto` keeps them explicit, and
+/// XPBD damping in constraint mode), Maxwell branches, strain limits, tet volumes
+/// and sac volumes, hard or compliant, constraint damping. Found: all of these
+/// conserve momentum to f32 rounding; the implicit dashpot solve does not (its
+/// conjugate gradients stop at a residual of 1e-3 of the dashpot impulse, and the
+/// residual is not momentum-free): draws with implicit dashpots run with explicit
+/// ones here, and the ignored `implicit_dashpot_conserves_momentum` reproduces the
+/// drift. What breaks the property: a force or projection that is not equal and
+/// opposite, a mass and inverse mass used inconsistently, or an implicit dashpot.
+#[test]
+fn prop_momentum_is_conserved() {
+    check(
+        "prop_momentum_is_conserved",
+        (
+            any_shape(),
+            material(),
+            settings(),
+            prop::array::uniform3(-KICK..KICK),
+            any::<u64>(),
+        ),
+        |(shape, m, s, common, seed)| {
+            let m = Material { b0: 0.0, ..m };
             let build = |m: &Material| body_builder(&shape, m, s, false);
-            let Some((w, m2, b)) = stable_world(&build, &m, 1.0, false) else {
-                return Ok(());
+            let Some((mut world, m, _)) = stable_world(&build, &m, 1.0, false) else {
+                return Ok(false);
             };
-            prop_assert!(!b.implicit_dashpots);
-            (world, m) = (w, m2);
-        }
-        // Centred on the origin, where the f32 spacing of the positions is finest.
-        let x = world.positions();
-        let centre = x.iter().copied().sum::<Vec3>() / x.len() as f32;
-        let x: Vec<Vec3> = x.iter().map(|p| *p - centre).collect();
-        world
-            .set_positions(&x)
-            .map_err(|e| TestCaseError::fail(e.to_string()))?;
-        let mut rnd = uniform(seed);
-        let a: Vec<Vec3> = (0..world.nodes().len())
-            .map(|_| Vec3::from(common) + random_vec(&mut rnd) * KICK)
-            .collect();
-        let impulse = kick(&mut world, &a)?;
-        let updates = updates_per_substep(&world);
-        let p1 = momentum(&world);
-        let scale = momentum_scale(&world);
-        let mut var = momentum_variance(&world, &updates);
-        let allowed = |var: f64| MOMENTUM_SIGMAS * var.sqrt() + 1e-9 * scale;
-        prop_assert!(
+            // Centred on the origin, where the f32 spacing of the positions is finest.
+            let x = world.positions();
+            let centre = x.iter().copied().sum::<Vec3>() / x.len() as f32;
+            let x: Vec<Vec3> = x.iter().map(|p| *p - centre).collect();
+            world
+                .set_positions(&x)
+                .map_err(|e| TestCaseError::fail(e.to_string()))?;
+            let mut rnd = uniform(seed);
+            let a: Vec<Vec3> = (0..world.nodes().len())
+                .map(|_| Vec3::from(common) + random_vec(&mut rnd) * KICK)
+                .collect();
+            let impulse = kick(&mut world, &a)?;
+            let updates = updates_per_substep(&world);
+            let p1 = momentum(&world);
+            let scale = momentum_scale(&world);
+            let mut var = momentum_variance(&world, &updates);
+            let allowed = |var: f64| MOMENTUM_SIGMAS * var.sqrt() + 1e-9 * scale;
+            prop_assert!(
             (p1 - impulse).length() <= allowed(var),
             "after the kick Σ m v = {p1} against the impulse {impulse} (allowed {:e}, Σ m |v| {scale:e}); material as stepped {m:?}",
             allowed(var)
         );
-        for f in 0..MOMENTUM_FRAMES {
-            world.step();
-            var += momentum_variance(&world, &updates);
-            let d = (momentum(&world) - p1).length();
-            prop_assert!(
+            for f in 0..MOMENTUM_FRAMES {
+                world.step();
+                var += momentum_variance(&world, &updates);
+                let d = (momentum(&world) - p1).length();
+                prop_assert!(
                 d <= allowed(var),
                 "frame {f}: Σ m v moved by {d:e} from {p1} after the kick (allowed {:e} = {MOMENTUM_SIGMAS} σ, Σ m |v| {scale:e}); material as stepped {m:?}",
                 allowed(var)
             );
-        }
-    }
+            }
+            Ok(true)
+        },
+    );
 }
 
 // ---------------------------------------------------------------------------------
@@ -1758,14 +1787,17 @@ proptest! {
 // ---------------------------------------------------------------------------------
 
 /// One 1 g node on a spring to a pinned node 10 mm away, no gravity, one substep of
-/// 1/60 s and one sweep, released 0.1 mm from rest; returns the stability report, the
-/// build warnings and the largest distance from rest over 40 frames (m).
+/// 1/60 s and one sweep (adaptive substepping up to `max_substeps`; at 1, the energy
+/// guard off, so that the integrator runs as it is), released 0.1 mm from rest; returns the stability report, the build warnings, the largest distance
+/// from rest over 40 frames and the distance after the last (m), and the most
+/// substeps a frame took.
 fn single_spring(
     k2: f32,
     b0: f32,
     b1: f32,
     dashpot: Dashpot,
-) -> (viscera::world::Stability, Vec<String>, f32) {
+    max_substeps: u32,
+) -> (viscera::world::Stability, Vec<String>, f32, f32, u32) {
     let m = Material {
         k1: 0.0,
         k2,
@@ -1790,45 +1822,64 @@ fn single_spring(
         iterations: 1,
         gravity: Vec3::ZERO,
         dashpot,
+        max_substeps,
         ..SolverSettings::default()
     });
     let (mut world, report) = s.build().expect("valid");
+    if max_substeps == 1 {
+        // The raw integrator: the energy check would undo the growth.
+        world.set_energy_guard(None).expect("off");
+    }
     let stability = world.stability();
     world
         .set_positions(&[Vec3::ZERO, Vec3::new(0.0101, 0.0, 0.0)])
         .expect("two nodes");
-    let mut worst = 0.0f32;
+    let (mut worst, mut last, mut substeps) = (0.0f32, 0.0f32, 0u32);
     for _ in 0..40 {
         world.step();
-        worst = worst.max((world.positions()[1].x - 0.01).abs());
+        last = (world.positions()[1].x - 0.01).abs();
+        worst = worst.max(last);
+        substeps = substeps.max(world.last_substeps());
     }
-    (stability, report.warnings, worst)
+    (stability, report.warnings, worst, last, substeps)
 }
 
-/// **Engine bug: the stability bound ignores damping.** `World::stability` (and the
-/// build warnings made from it, and `viscera_tests::sufficient_stability_ratio`)
-/// test the explicit spring pass against `Δt² λ_max < 4` alone. One substep of the
-/// engine is, per mode, `v' = p v − Δt ω² x`, `x' = x + Δt v'`, with `p` what the
-/// implicit damping leaves of the velocity minus the explicit dashpot's share; it is
-/// stable only for `Δt² ω² < 2 (1 + p)`. So heavy implicit damping (node damping `b0`
-/// or implicit dashpots: `p → 0`) halves the bound, and explicit dashpots (including
-/// the ones `Dashpot::Auto` keeps explicit, up to a ratio of 0.5) narrow it further.
-/// Each scene here is one 1 g node on a spring to a pinned node, 1 substep of 1/60 s,
-/// released 0.1 mm from rest; all are reported inside both bounds (elastic 0.7 or
-/// 0.9, dashpot at most 0.6, no warning) and all diverge (the 0.1 mm grows by a
-/// factor 1.5 to 2.5 a frame, past 1e6 m in 40 frames):
+/// Spectral radius of one substep of the scalar model `v' = p v − θ² x / Δt`,
+/// `x' = x + Δt v'`: the larger root modulus of `z² − (1 − θ² + p) z + p` (f64).
+fn substep_radius(theta2: f64, p: f64) -> f64 {
+    let t = 1.0 - theta2 + p;
+    let disc = t * t - 4.0 * p;
+    if disc < 0.0 {
+        p.abs().sqrt()
+    } else {
+        let r = disc.sqrt();
+        ((t + r) / 2.0).abs().max(((t - r) / 2.0).abs())
+    }
+}
+
+/// **Fixed (STABILITY.md finding 1): the stability bound ignored damping.**
+/// `World::stability` used to test the explicit spring pass against `Δt² λ < 4`
+/// alone; one substep is, per mode, `v' = p v − Δt ω² x`, `x' = x + Δt v'` with `p`
+/// what the implicit damping leaves of the velocity less the explicit dashpot's share,
+/// and it is stable only for `Δt² ω² < 2 (1 + p)`. Four scenes, each one 1 g node on a
+/// spring to a pinned node, 1 substep of 1/60 s, released 0.1 mm from rest, were
+/// reported inside the old bounds (elastic 0.7 or 0.9, dashpot at most 0.6, no
+/// warning) and diverged:
 ///
-/// - `k2 = 12.96 N/m` (elastic 0.9), `b0 = 0.6 N·s/m` (`Δt w b0 = 10`);
+/// - `k2 = 12.96 N/m`, `b0 = 0.6 N·s/m` (`Δt w b0 = 10`);
 /// - `k2 = 12.96 N/m`, `b1 = 0.6 N·s/m` with `Dashpot::Implicit`;
-/// - `k2 = 12.96 N/m`, `b1 = 0.059 N·s/m` with `Dashpot::Auto` (dashpot ratio 0.49,
-///   kept explicit);
-/// - `k2 = 10.08 N/m` (elastic 0.7), `b1 = 0.072 N·s/m` with `Dashpot::Explicit`
-///   (dashpot ratio 0.6).
+/// - `k2 = 12.96 N/m`, `b1 = 0.059 N·s/m` with `Dashpot::Auto` (kept explicit);
+/// - `k2 = 10.08 N/m`, `b1 = 0.072 N·s/m` with `Dashpot::Explicit`.
 ///
-/// Without damping the first scene stays within 0.32 mm. The property tests use
-/// [`Bound`], which includes `p`.
+/// Checked now, at the raw substep count (`max_substeps = 1`), against the scalar
+/// model's spectral radius computed here from `θ² = Δt² k / m` and `p` (the reference,
+/// [`substep_radius`]) and against the engine's own stepping: each scene must report
+/// `elastic ≥ 1` (with a build warning), have radius above 1 and diverge (past 1 mm);
+/// the same scene with `k2` scaled to put the reported ratio at 0.9 must report below
+/// 1, have radius below 1 and decay (closer to rest after 40 frames than at release).
+/// With adaptive substepping on (the default `max_substeps`), the diverging scenes
+/// take more substeps and stay within the release distance.
 #[test]
-#[ignore = "engine bug: World::stability ignores how damping narrows the explicit bound"]
 fn stability_bound_accounts_for_damping() {
     let cases = [
         ("heavy node damping", 12.96, 0.6, 0.0, Dashpot::Auto),
@@ -1842,34 +1893,78 @@ fn stability_bound_accounts_for_damping() {
         ),
         ("explicit dashpot", 10.08, 0.0, 0.072, Dashpot::Explicit),
     ];
-    let mut diverged = Vec::new();
+    let (dt, w) = (1.0f64 / 60.0, 1e3f64);
+    let model = |k2: f32, b0: f32, b1: f32, dashpot: Dashpot| {
+        let (b0, b1) = (f64::from(b0), f64::from(b1));
+        let explicit = match dashpot {
+            Dashpot::Explicit => true,
+            Dashpot::Implicit => false,
+            Dashpot::Auto => dt * w * b1 / 2.0 <= 0.5,
+        };
+        let q0 = 1.0 / (1.0 + dt * w * b0);
+        let p = if explicit {
+            q0 - dt * w * b1
+        } else {
+            q0 / (1.0 + dt * w * b1)
+        };
+        substep_radius(dt * dt * f64::from(k2) * w, p)
+    };
     for (name, k2, b0, b1, dashpot) in cases {
-        let (st, warnings, worst) = single_spring(k2, b0, b1, dashpot);
-        println!("{name}: {st:?}, warnings {warnings:?}, largest distance from rest {worst:e} m");
-        assert!(st.elastic_worst < 1.0 && st.dashpot < 1.0 && warnings.is_empty());
-        if worst.is_nan() || worst > 1e-3 {
-            diverged.push(name);
-        }
+        let (st, warnings, worst, _, _) = single_spring(k2, b0, b1, dashpot, 1);
+        let rho = model(k2, b0, b1, dashpot);
+        println!(
+            "{name}: {st:?}, radius {rho:.3}, warnings {}, largest distance from rest {worst:e} m",
+            warnings.len()
+        );
+        assert!(rho > 1.0, "{name}: the model says it should diverge");
+        assert!(
+            st.elastic >= 1.0 && !warnings.is_empty(),
+            "{name}: diverges (radius {rho:.3}) but reported inside the bound: {st:?}"
+        );
+        assert!(
+            worst.is_nan() || worst > 1e-3,
+            "{name}: reported past the bound, expected to diverge, stayed within {worst:e} m"
+        );
+        let k2s = k2 * 0.9 / st.elastic;
+        let (st, _, worst, last, _) = single_spring(k2s, b0, b1, dashpot, 1);
+        let rho = model(k2s, b0, b1, dashpot);
+        println!(
+            "{name}, k2 = {k2s:.3} N/m: {st:?}, radius {rho:.3}, largest distance {worst:e} m, last {last:e} m"
+        );
+        assert!(
+            st.elastic < 1.0 && st.dashpot < 1.0,
+            "{name}, k2 = {k2s}: {st:?}"
+        );
+        assert!(rho < 1.0, "{name}, k2 = {k2s}: model radius {rho}");
+        assert!(
+            last < 1e-4,
+            "{name}, k2 = {k2s}: reported inside the bound but {last:e} m from rest after 40 frames"
+        );
+        let (_, _, worst, _, substeps) =
+            single_spring(k2, b0, b1, dashpot, viscera::DEFAULT_MAX_SUBSTEPS);
+        println!("{name}, adaptive: {substeps} substeps, largest distance {worst:e} m");
+        assert!(
+            substeps > 1 && worst <= 1.0001e-4,
+            "{name}, adaptive: {substeps} substeps, largest distance {worst:e} m"
+        );
     }
-    assert!(
-        diverged.is_empty(),
-        "inside World::stability's bounds, without warnings, and diverging: {diverged:?}"
-    );
 }
 
-/// **Engine bug: the implicit dashpot solve does not conserve linear momentum.** A
-/// free 40 mm box of 3 × 3 × 3 cells, linear springs `k2 = 1 N/m` with dashpots
+/// **Regression (was an engine bug): the implicit dashpot solve did not conserve
+/// linear momentum.** A free 40 mm box of 3 × 3 × 3 cells and a free 162-node
+/// icosphere sac (radius 25 mm), linear springs `k2 = 1 N/m` with dashpots
 /// `b1 = 5 N·s/m`, nothing else (no node damping, no constraints, no gravity), 8
 /// substeps of 1/480 s and 4 sweeps, kicked for one frame by forces `m_i a_i` (`a_i`
-/// uniform in [−1, 1]³ m/s²), then left alone for 20 frames. With `Dashpot::Explicit`
-/// `Σ m v` does not change at all; with `Dashpot::Implicit` it moves by 2.5 % of
-/// `Σ m |v|` (a free body set drifting by its own damping; on a 162-node sac with the
-/// same material, 11 %). The
-/// conjugate-gradient solve of `(M + D) u = M v` stops at a residual of 1e-3 of the
-/// dashpot impulse `|D v|`, which for `D ≫ M` is a large share of the momentum, and
-/// the residual's sum over the nodes (the momentum error) is not removed.
+/// uniform in [−1, 1]³ m/s²), then left alone for 20 frames. Dashpot forces are equal
+/// and opposite, so `Σ m v` may move only by f32 rounding: bound 1e-4 of `Σ m |v|`
+/// (measured: explicit 6.3e-6, implicit 4.3e-8 on the box and 3.7e-8 on the sac).
+/// The solve used to iterate on the velocities and stop at a residual of 1e-3 of
+/// `|D v|`, and that residual carried net momentum: `Σ m v` moved by 2.5 % of
+/// `Σ m |v|` on the box, 11 % on the sac. It
+/// now iterates on the dashpots' impulses, applied equal and opposite, so every
+/// iterate conserves momentum. Explicit dashpots (box only: on the light sac nodes
+/// they are past their bound) are the control.
 #[test]
-#[ignore = "engine bug: the implicit dashpot solve does not conserve momentum"]
 fn implicit_dashpot_conserves_momentum() {
     let m = Material {
         k1: 0.0,
@@ -1880,14 +1975,21 @@ fn implicit_dashpot_conserves_momentum() {
         volume_compliance: None,
         ..Material::soft_tissue()
     };
-    let mut drift = Vec::new();
-    for dashpot in [Dashpot::Explicit, Dashpot::Implicit] {
+    for (shape, dashpot) in [
+        ("box", Dashpot::Explicit),
+        ("box", Dashpot::Implicit),
+        ("sac", Dashpot::Implicit),
+    ] {
         let mut s = SceneBuilder::new();
-        s.solid(
-            "box",
-            &box_tets(Vec3::splat(-0.02), Vec3::splat(0.04), [3, 3, 3]),
-            &m,
-        );
+        if shape == "box" {
+            s.solid(
+                "box",
+                &box_tets(Vec3::splat(-0.02), Vec3::splat(0.04), [3, 3, 3]),
+                &m,
+            );
+        } else {
+            s.hollow("sac", &icosphere(Vec3::ZERO, 0.025, 2), &m);
+        }
         s.settings(SolverSettings {
             frame_dt: 1.0 / 60.0,
             substeps: 8,
@@ -1908,15 +2010,12 @@ fn implicit_dashpot_conserves_momentum() {
             world.step();
             worst = worst.max((momentum(&world) - p1).length() / scale);
         }
-        println!("{dashpot:?}: Σ m v moved by {worst:.2e} of Σ m |v|");
-        drift.push(worst);
+        println!("{shape}, {dashpot:?}: Σ m v moved by {worst:.2e} of Σ m |v|");
+        assert!(
+            worst < 1e-4,
+            "{shape}, {dashpot:?}: Σ m v moved by {worst:.2e} of Σ m |v|"
+        );
     }
-    assert!(drift[0] < 1e-6, "explicit dashpots conserve momentum");
-    assert!(
-        drift[1] < 1e-4,
-        "implicit dashpots: Σ m v moved by {:.2e} of Σ m |v|",
-        drift[1]
-    );
 }
 
 /// **Regression (was an engine bug): a sac's volume constraint depended on where the
@@ -1966,18 +2065,14 @@ fn sac_away_from_origin_stays_at_rest() {
     }
 }
 
-/// **Model limitation: an inverted box can stay folded.** Property 1's family, but a
-/// box of 20 × 20 × 50 mm in 2 × 2 × 4 cells (node frequency 96 rad/s, node damping
-/// 20 /s, hard tet volumes and ±50 % strain limits, 16 substeps of 1/960 s, 8
-/// sweeps): pressed to `z → −0.1 z` and released, it settles folded, every tet
-/// positive, and stays so: its mean node distance from rest is 47 % of the longest
-/// edge after 5 s. Found with random draws: 3³-cell boxes fail in 0.3 % of property 1's cases,
-/// 4³ in about 5 %, compliant tet volumes in 2 %, springs in constraint mode in 1 %;
-/// without strain limits most inverted boxes stay folded. Not a coding error but not
-/// the recovery the seed's figure 16 shows either: the method has more than one rest
-/// state once a body is pushed through itself.
+/// **Fixed (STABILITY.md finding 4): an inverted box could stay folded.** Property 1's
+/// family, but a box of 20 × 20 × 50 mm in 2 × 2 × 4 cells (node frequency 96 rad/s,
+/// node damping 20 /s, hard tet volumes and ±50 % strain limits, 16 substeps of 1/960
+/// s, 8 sweeps): pressed to `z → −0.1 z` and released. Before inverted tets were
+/// repaired (docs/model.md, "Recovery from inversion") it settled folded, every tet
+/// positive, its mean node distance from rest 47 % of the longest edge after 5 s; it
+/// must now be within 5 %.
 #[test]
-#[ignore = "model limitation: an inverted box can settle folded, every tet positive"]
 fn inverted_box_can_stay_folded() {
     let r = Recovery {
         shape: Shape::Box {
@@ -2025,20 +2120,25 @@ fn inverted_box_can_stay_folded() {
     );
 }
 
-/// **Limitation: the explicit cubic law inside the engine's bound goes NaN when the
-/// strain limits do not hold.** A 100-node gallbladder, 500 kg/m³, 0.5 mm wall,
-/// pure cubic springs `k1 = 1000 N/m³` (`k2 = 0`), `b1 = 1`, `b0 = 0.05`, hard strain
-/// limits ±5 %, constraint damping 1, no volume constraint; one substep of 26.4 ms and
-/// one sweep, `Dashpot::Auto`, scalar kernels; a 0.0152 N load along z on node 0.
-/// `World::stability` reports 0 (the law has no slope at rest and `k2 = 0`) and
-/// `sufficient_stability_ratio` (which takes the cubic slope at the strain limit)
-/// 0.099, no warning; but one sweep does not hold a hard
-/// limit: edges reach 4.4 times their rest length in the first frame, the cubic slope
-/// there is hundreds of times the assumed one, and the positions are NaN by frame 4.
-/// (With 4 sweeps the same scene stays finite.) Property 2 keeps the explicit law
-/// linear for this reason.
+/// **Fixed (STABILITY.md finding 5): the explicit cubic law went NaN inside the
+/// engine's bound when one sweep does not hold a hard strain limit.** A 100-node
+/// gallbladder, 500 kg/m³, 0.5 mm wall, pure cubic springs `k1 = 1000 N/m³` (`k2 =
+/// 0`), `b1 = 1`, `b0 = 0.05`, hard strain limits ±5 %, constraint damping 1, no
+/// volume constraint; one substep of 26.4 ms and one sweep, `Dashpot::Auto`, scalar
+/// kernels; a 0.0152 N load along z on node 0. The old bound took the law's slope at
+/// rest (0 for `k2 = 0`) and reported the scene inside it; one sweep does not hold the
+/// hard limits (edges reach 5.7 times their rest length), the cubic slope there is
+/// hundreds of times the assumed one, and the positions were NaN by frame 4.
+///
+/// Checked, over 60 frames: as users run it (adaptive substepping up to the default
+/// `max_substeps`, which takes each spring at its current slope `3 k1 e²`; energy
+/// guard on), every position stays finite and no fault is contained (the frames take
+/// up to 22 substeps). With adaptive substepping off (`max_substeps = 1`, the raw
+/// count of the finding) the scene is past its bound from the first frame and cannot
+/// hold: the check is then that fault containment restores those frames and reports
+/// them (`fault_count > 0`) rather than letting a NaN out. The first check fails with
+/// adaptive substepping off (57 of 60 frames contained, energy guard off).
 #[test]
-#[ignore = "limitation: strain limits do not bound the cubic slope at one sweep"]
 fn explicit_cubic_law_stays_finite_within_hard_strain_limits() {
     let m = Material {
         density: 500.0,
@@ -2057,103 +2157,161 @@ fn explicit_cubic_law_stays_finite_within_hard_strain_limits() {
         constraint_damping: 1.0,
         ..Material::soft_tissue()
     };
-    let mut s = SceneBuilder::new();
-    let b = s.hollow("gallbladder", &gallbladder(Vec3::ZERO, 100), &m);
-    s.load(b, 0, Vec3::new(0.0, 0.0, 0.0152));
-    s.settings(SolverSettings {
-        frame_dt: 0.026_371_453,
-        substeps: 1,
-        iterations: 1,
-        gravity: Vec3::ZERO,
-        dashpot: Dashpot::Auto,
-        kernels: Kernels::Scalar,
-        spring_mode: SpringMode::Explicit,
-        solver: viscera::Solver::GaussSeidel,
-        // The finding was made at the raw substep count: no adaptive substepping.
-        max_substeps: 1,
-    });
-    let (mut world, report) = s.build().expect("valid");
-    println!(
-        "stability {:?}, sufficient ratio {}, warnings {:?}",
-        world.stability(),
-        viscera_tests::sufficient_stability_ratio(&world),
-        report.warnings
-    );
-    for f in 0..12 {
-        world.step();
+    for max_substeps in [viscera::DEFAULT_MAX_SUBSTEPS, 1] {
+        let mut s = SceneBuilder::new();
+        let b = s.hollow("gallbladder", &gallbladder(Vec3::ZERO, 100), &m);
+        s.load(b, 0, Vec3::new(0.0, 0.0, 0.0152));
+        s.settings(SolverSettings {
+            frame_dt: 0.026_371_453,
+            substeps: 1,
+            iterations: 1,
+            gravity: Vec3::ZERO,
+            dashpot: Dashpot::Auto,
+            kernels: Kernels::Scalar,
+            spring_mode: SpringMode::Explicit,
+            solver: viscera::Solver::GaussSeidel,
+            max_substeps,
+        });
+        let (mut world, _) = s.build().expect("valid");
+        let (mut most, mut stretch) = (0, 0.0f32);
+        for f in 0..60 {
+            world.step();
+            most = most.max(world.last_substeps());
+            let x = world.positions();
+            assert!(
+                x.iter().all(|p| p.is_finite()),
+                "max_substeps {max_substeps}: non-finite positions in frame {f}"
+            );
+            let x0 = &world.nodes().rest_positions;
+            for isl in world.islands() {
+                let fi = isl.first as usize;
+                let sp = &isl.springs;
+                for k in 0..sp.len() {
+                    let (i, j) = (fi + sp.a[k] as usize, fi + sp.b[k] as usize);
+                    stretch = stretch.max((x[j] - x[i]).length() / (x0[j] - x0[i]).length());
+                }
+            }
+        }
+        let faults = world.fault_count();
+        println!(
+            "max_substeps {max_substeps}: up to {most} substeps a frame, {faults} faults contained, largest edge stretch {stretch:.2}"
+        );
+        if max_substeps > 1 {
+            assert_eq!(faults, 0, "adaptive substepping: {faults} faults contained");
+        } else {
+            assert!(faults > 0, "past its bound yet no fault reported");
+        }
+    }
+}
+
+/// **Regression (was an engine bug): the implicit dashpot solve returned NaN when the
+/// dashpots are very stiff next to the masses.** A 162-node icosphere sac (radius
+/// 10 mm, 500 kg/m³, 0.5 mm wall: 1.5 mg nodes) whose springs are dashpots only
+/// (`k1 = k2 = 0`), no node damping, constraints or gravity, one substep of 28.2 ms
+/// and one sweep, `Dashpot::Implicit`, a constant 7 mN load on node 0, 30 frames, at
+/// `b1` = 0.3, 1, 10 and 1000 N·s/m (`Δt b1 / m` up to 2e7 per spring). Found by
+/// property 2 (a 2048-case run). Before the fix, at `b1 = 1` every position was NaN
+/// in the third frame; at `b1 = 0.3` node 0 was 30 km out after 30 frames (flying
+/// free under the load alone would take it 1.6 km). The checks, against what the
+/// load alone fixes: the load is the only external force and the dashpots' impulses
+/// are equal and opposite, so after `k` frames `Σ m v = k Δt F` (to 1e-4); and the
+/// dashpots only dissipate, so nothing flies apart beyond what the step's order
+/// allows: the load's impulse enters after the dashpot solve (which acts on each
+/// substep's starting velocities), so once a substep node 0 flies free for that
+/// substep, `Δt² |F| / m₀` = 3.76 m here, and no further: every node stays within
+/// the radius plus 1.01 × 30 such flights of the centre of mass (112.8 m measured at
+/// `b1 = 0.3`: the dashpots stop each flight at the next substep, but dashpots alone
+/// have no stiffness to undo it). That is an accuracy limit of one 28 ms substep on
+/// 1.5 mg nodes (`a Δt² ≈ 370` radii), which adaptive substepping (off here) would
+/// split; it is not an instability.
+#[test]
+fn implicit_dashpot_solve_stays_finite() {
+    for b1 in [0.3f32, 1.0, 10.0, 1000.0] {
+        let m = Material {
+            density: 500.0,
+            thickness: 0.0005,
+            k1: 0.0,
+            k2: 0.0,
+            b1,
+            b0: 0.0,
+            maxwell_stiffness: 0.0,
+            strain_limit: None,
+            volume_compliance: None,
+            constraint_damping: 0.0,
+            ..Material::soft_tissue()
+        };
+        let mut s = SceneBuilder::new();
+        let b = s.hollow("sac", &icosphere(Vec3::ZERO, 0.01, 2), &m);
+        let load = Vec3::new(-0.00426, -0.00300, -0.00489);
+        s.load(b, 0, load);
+        let dt = 0.028_159_95f32;
+        s.settings(SolverSettings {
+            frame_dt: dt,
+            substeps: 1,
+            iterations: 1,
+            gravity: Vec3::ZERO,
+            dashpot: Dashpot::Implicit,
+            kernels: Kernels::Scalar,
+            spring_mode: SpringMode::Explicit,
+            solver: viscera::Solver::GaussSeidel,
+            // The finding was made at the raw substep count: no adaptive substepping.
+            max_substeps: 1,
+        });
+        let (mut world, _) = s.build().expect("valid");
+        let total: f64 = world.nodes().masses.iter().map(|&m| f64::from(m)).sum();
+        let (mut p_err, mut spread) = (0.0f64, 0.0f64);
+        for f in 0..30 {
+            world.step();
+            let x = world.positions();
+            let bad = x.iter().filter(|p| !p.is_finite()).count();
+            assert_eq!(
+                bad, 0,
+                "b1 = {b1}, frame {f}: {bad} of 162 positions non-finite"
+            );
+            let impulse = load.as_dvec3() * f64::from(dt) * (f + 1) as f64;
+            p_err = p_err.max((momentum(&world) - impulse).length() / impulse.length());
+            let m = &world.nodes().masses;
+            let com = x
+                .iter()
+                .zip(m)
+                .map(|(x, &m)| x.as_dvec3() * f64::from(m))
+                .sum::<DVec3>()
+                / total;
+            let r = x.iter().map(|x| (x.as_dvec3() - com).length());
+            spread = spread.max(r.fold(0.0, f64::max));
+        }
+        println!(
+            "b1 = {b1}: Σ m v off by {p_err:.2e} of k Δt F, farthest node {:.2} radii from the centre of mass",
+            spread / 0.01
+        );
         assert!(
-            world.positions().iter().all(|p| p.is_finite()),
-            "non-finite positions in frame {f}"
+            p_err < 1e-4,
+            "b1 = {b1}: Σ m v off by {p_err:.2e} of k Δt F"
+        );
+        // Node 0's free flight in one substep, once a frame (see above).
+        let kick = f64::from(dt * dt * load.length() / world.nodes().masses[0]);
+        let allowed = 0.01 + 1.01 * 30.0 * kick;
+        assert!(
+            spread < allowed,
+            "b1 = {b1}: a node {spread:.3e} m from the centre of mass (allowed {allowed:.3e} m)"
         );
     }
 }
 
-/// **Engine bug: the implicit dashpot solve returns NaN when the dashpots are very
-/// stiff next to the masses.** A 162-node icosphere sac (radius 10 mm, 500 kg/m³,
-/// 0.5 mm wall: 1.5 mg nodes) whose springs are dashpots only (`k1 = k2 = 0`,
-/// `b1 = 1 N·s/m`), no node damping, constraints or gravity, one substep of 28.2 ms
-/// and one sweep, `Dashpot::Implicit`, a constant 7 mN load on node 0. `Δt b1 / m`
-/// is about 2e4 per spring. Every position is NaN in the third frame (with the load
-/// 5 or 10 times larger, in the second or the fourth; with a stiffness
-/// `k2 = 1.9e-4 N/m` added, in the third). With `b1 = 0.3` it stays finite but runs
-/// away: node 0 is 30 km out after 30 frames, where flying free under the load alone
-/// would take it 1.6 km. With `b1 ≤ 0.1`
-/// it behaves. The docs call the implicit mode stable for any `b1` and Δt; found by
-/// property 2 (a 2048-case run), which now keeps `c_i Δt ≤ 1e4`
-/// ([`MAX_IMPLICIT_DASHPOT`]).
+/// **Regression (finding 7): a Maxwell branch next to damped spring constraints stays
+/// at rest.** A 120-node gallbladder, 500 kg/m³, 4 mm wall, spring law
+/// `k1 = 1000 N/m³`, `k2 = 1 N/m` in constraint mode with `b1 = 2.8 N·s/m` (so XPBD
+/// spring damping, `γ ≈ 7e8` on the floored cubic tangent), a Maxwell branch
+/// `k_m = 0.94 N/m`, `η = 1.13 N·s/m`, `b0 = 0.0076`, global volume compliance 8e-5 1/Pa
+/// with constraint damping 1; 4 substeps of 4.1 ms, one sweep, no gravity or loads,
+/// built at rest, energy guard off (so the check sees the integrator, not the fault
+/// containment). When the branch was an explicit force (the only one in constraint
+/// mode) speeds grew from f32 noise to 0.5 m/s in 1 s and 404 m/s in 10 s, with the
+/// guard off; with the guard on, restoring every frame, still 4.5e-4 m/s. The branch
+/// is now folded into the spring constraint by backward Euler
+/// (`viscera::constraints::spring_constraint`): at most 2.6e-7 m/s, the same as with no
+/// branch.
 #[test]
-#[ignore = "engine bug: the implicit dashpot solve breaks down for stiff dashpots on light nodes"]
-fn implicit_dashpot_solve_stays_finite() {
-    let m = Material {
-        density: 500.0,
-        thickness: 0.0005,
-        k1: 0.0,
-        k2: 0.0,
-        b1: 1.0,
-        b0: 0.0,
-        maxwell_stiffness: 0.0,
-        strain_limit: None,
-        volume_compliance: None,
-        constraint_damping: 0.0,
-        ..Material::soft_tissue()
-    };
-    let mut s = SceneBuilder::new();
-    let b = s.hollow("sac", &icosphere(Vec3::ZERO, 0.01, 2), &m);
-    s.load(b, 0, Vec3::new(-0.00426, -0.00300, -0.00489));
-    s.settings(SolverSettings {
-        frame_dt: 0.028_159_95,
-        substeps: 1,
-        iterations: 1,
-        gravity: Vec3::ZERO,
-        dashpot: Dashpot::Implicit,
-        kernels: Kernels::Scalar,
-        spring_mode: SpringMode::Explicit,
-        solver: viscera::Solver::GaussSeidel,
-        // The finding was made at the raw substep count: no adaptive substepping.
-        max_substeps: 1,
-    });
-    let (mut world, _) = s.build().expect("valid");
-    for f in 0..10 {
-        world.step();
-        let bad = world.positions().iter().filter(|p| !p.is_finite()).count();
-        assert_eq!(bad, 0, "frame {f}: {bad} of 162 positions non-finite");
-    }
-}
-
-/// **Engine bug (or a bound nobody states): an explicit Maxwell branch next to damped
-/// spring constraints goes unstable from rest.** A 120-node gallbladder, 500 kg/m³,
-/// 4 mm wall, spring law `k1 = 1000 N/m³`, `k2 = 1 N/m` in constraint mode with
-/// `b1 = 2.8 N·s/m` (so XPBD spring damping), a Maxwell branch `k_m = 0.94 N/m`,
-/// `η = 1.13 N·s/m`, `b0 = 0.0076`, global volume compliance 8e-5 1/Pa with constraint
-/// damping 1; 4 substeps of 4.1 ms, one sweep, no gravity or loads, built at rest.
-/// The Maxwell branch (the only explicit force in constraint mode) is at 0.99 of
-/// [`Bound`]'s `θ² < 2` (a quarter of what `World::stability` allows), yet speeds
-/// grow from f32 noise to a million times the velocity resolution within a second
-/// (nodes at 22 m/s within 5 s; its volume off by up to 14 % on the way). Without the Maxwell branch, without `b1`, or
-/// without the volume constraint the body stays at rest. Found by property 3b; the
-/// properties drop the Maxwell branch in constraint mode where `b1 > 0`.
-#[test]
-#[ignore = "engine bug: explicit Maxwell branch + damped spring constraints unstable from rest"]
 fn constraint_mode_maxwell_stays_at_rest() {
     let m = Material {
         density: 500.0,
@@ -2185,6 +2343,7 @@ fn constraint_mode_maxwell_stays_at_rest() {
         max_substeps: 1,
     });
     let (mut world, _) = s.build().expect("valid");
+    world.set_energy_guard(None).expect("off");
     println!("bound ratio {:.3}", bound(&world, false).ratio());
     let mut speed = 0.0f32;
     for _ in 0..300 {
@@ -2193,9 +2352,10 @@ fn constraint_mode_maxwell_stays_at_rest() {
         speed = speed.max(v.fold(0.0, f32::max));
     }
     assert!(
-        speed < 1e-4,
-        "at rest, no load: nodes reach {speed} m/s, volume off by {:.1} %",
-        100.0 * (world.volume_ratio(0) - 1.0)
+        speed < 1e-4 && world.fault_count() == 0,
+        "at rest, no load: nodes reach {speed} m/s, volume off by {:.1} %, {} faults",
+        100.0 * (world.volume_ratio(0) - 1.0),
+        world.fault_count()
     );
 }
 

@@ -232,7 +232,7 @@ fn relaxation_file_reproduces_the_experiment() {
 #[test]
 fn nonlinearity_file_reproduces_the_experiment() {
     let curve = drive_curve("nonlinearity.toml");
-    assert_eq!(curve.len(), 120);
+    assert_eq!(curve.len(), 198);
     let ex = viscera::experiments::run("nonlinearity").expect("known experiment");
     // The first series is the slowest speed, 10 mm/s, the file's.
     let s = &ex.series[0];
@@ -247,10 +247,15 @@ fn nonlinearity_file_reproduces_the_experiment() {
         "nonlinearity: the file's force curve against the experiment's: relative gap {gap:.2e}"
     );
     assert!(gap < 1e-3, "relative gap {gap}");
-    // Convex at small displacement: the slope between 4 and 5 mm is below the slope
-    // between 10 and 15 mm (frames 24, 30, 60, 90 at 10 mm/s and 60 frames/s).
+    // The cubic start: the slope over 8-10 mm more than twice the slope over 1-3 mm
+    // (frames 48, 60 and 6, 18 at 10 mm/s and 60 frames/s).
     let slope = |a: usize, b: usize| (got[b - 1] - got[a - 1]) / (disp[b - 1] - disp[a - 1]);
-    assert!(slope(24, 30) < slope(60, 90));
+    assert!(
+        slope(48, 60) > 2.0 * slope(6, 18),
+        "{} vs {}",
+        slope(48, 60),
+        slope(6, 18)
+    );
 }
 
 #[test]

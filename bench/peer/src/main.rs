@@ -21,9 +21,22 @@
 //! (`beam_material`) with the cell size `h`: `k2`, `b1` and `e*` ∝ h, `b0` ∝ h³
 //! (node mass).
 //!
-//!     cargo run --release --manifest-path bench/peer/Cargo.toml -- [--sizes 650,10k,100k]
-//!         [--seconds 3] [--ref-substeps 160] [--ref-iterations 64]
+//! Every run prints its largest node speed at the end (`vmax`) and, for viscera, the
+//! substeps it took per frame (adaptive substepping raises them past the explicit
+//! springs' bound) and the faults `World::faults()` reported. A viscera run is
+//! *settled* when its largest node speed at the end is below `SETTLED_SPEED` (1 mm/s)
+//! and its sag within `SETTLED_ERROR` (5 %) of viscera's reference; a run that is
+//! neither settled nor reported by a fault is flagged (`FLAG` in the last column, a
+//! summary at the end, exit status 2): the engine would have handed back a wrong,
+//! moving beam without saying so. The reference itself is checked the same way
+//! against its own sag (its speed only).
+//!
+//!     cargo run --release --manifest-path bench/peer/Cargo.toml -- [--sizes 650,3k,10k,100k]
+//!         [--seconds 3] [--ref-substeps 320] [--ref-iterations 64]
 //!         [--viscera-substeps 5,10,20] [--rapier-iterations 4,8,16] [--young E]
+//!         [--no-fem] [--no-rapier]
+//!
+//! Defaults: `--sizes 650`, the rest as shown. `--no-rapier` runs viscera alone.
 
 use std::time::Instant;
 
@@ -42,6 +55,10 @@ const GRAVITY: f32 = -9.81;
 /// every cell of this beam (1.7e-8 m³ at 650 nodes). Lengths and gravity ×100, Young
 /// modulus ×0.01 (kg/(cm s²)), masses and time unchanged: the same physics.
 const RAPIER_UNIT: f32 = 100.0;
+/// A run is settled when its largest node speed at the end is below this (m/s)...
+const SETTLED_SPEED: f64 = 1e-3;
+/// ... and its sag within this fraction of viscera's converged sag.
+const SETTLED_ERROR: f64 = 0.05;
 
 /// The beam-volume experiment's material (core/src/experiments/beam.rs,
 /// `beam_material`, not exported), for 10 mm edges: 1000 kg/m³, `k2 = 400 N/m`,
@@ -72,10 +89,14 @@ struct Size {
     cells: [u32; 3],
 }
 
-const SIZES: [Size; 3] = [
+const SIZES: [Size; 4] = [
     Size {
         name: "650",
         cells: [25, 4, 4],
+    },
+    Size {
+        name: "3k",
+        cells: [40, 8, 8],
     },
     Size {
         name: "10k",
@@ -117,16 +138,22 @@ fn beam(size: Size) -> Beam {
     }
 }
 
-/// One run's result: mean wall time per frame step (ms), final tip sag (m, positive
-/// down), largest node speed at the end (m/s).
+/// One run's result.
 #[derive(Clone, Copy)]
 struct Run {
+    /// Mean wall time per frame step (ms).
     ms: f64,
+    /// Final mean tip sag (m, positive down).
     sag: f64,
+    /// Largest node speed at the end (m/s).
     vmax: f64,
     /// viscera: substeps per frame taken, on average (adaptive substepping may raise
     /// them above the setting); rapier: 0.
     taken: f64,
+    /// viscera: the most substeps one frame took; rapier: 0.
+    taken_max: u32,
+    /// viscera: the faults reported over the run (`World::fault_count`); rapier: none.
+    faults: Option<u64>,
 }
 
 fn tip_sag(tip: &[usize], z0: &[f32], z: impl Fn(usize) -> f32) -> f64 {
@@ -171,9 +198,11 @@ fn run_viscera(b: &Beam, substeps: u32, seconds: f64) -> (Run, Vec<f32>) {
     let z0: Vec<f32> = b.mesh.positions.iter().map(|p| p.z).collect();
     let frames = (seconds / f64::from(FRAME_DT)).round() as usize;
     let mut taken = 0_u64;
+    let mut taken_max = 0_u32;
     let ms = time_steps(frames, || {
         world.step();
         taken += u64::from(world.last_substeps());
+        taken_max = taken_max.max(world.last_substeps());
     });
     let taken = taken as f64 / frames.max(1) as f64;
     let sag = tip_sag(&b.tip, &z0, |i| world.positions()[i].z);
@@ -189,6 +218,8 @@ fn run_viscera(b: &Beam, substeps: u32, seconds: f64) -> (Run, Vec<f32>) {
             sag,
             vmax,
             taken,
+            taken_max,
+            faults: Some(world.fault_count()),
         },
         masses,
     )
@@ -252,86 +283,219 @@ fn run_rapier(
         sag,
         vmax,
         taken: 0.0,
+        taken_max: 0,
+        faults: None,
     }
 }
 
-fn arg<T: std::str::FromStr>(args: &[String], name: &str) -> Option<T> {
-    args.iter()
-        .position(|a| a == name)
-        .and_then(|i| args.get(i + 1))
-        .and_then(|v| v.parse().ok())
+/// The options this tool takes: those followed by a value, then the flags.
+const VALUED: [&str; 7] = [
+    "--sizes",
+    "--seconds",
+    "--ref-substeps",
+    "--ref-iterations",
+    "--viscera-substeps",
+    "--rapier-iterations",
+    "--young",
+];
+const FLAGS: [&str; 3] = ["--no-fem", "--no-rapier", "--help"];
+
+/// Reject an unknown option or an option without its value.
+fn check_args(args: &[String]) -> Result<(), String> {
+    let mut i = 1;
+    while i < args.len() {
+        let a = args[i].as_str();
+        if VALUED.contains(&a) {
+            if args.get(i + 1).is_none() {
+                return Err(format!("{a} needs a value"));
+            }
+            i += 2;
+        } else if FLAGS.contains(&a) {
+            i += 1;
+        } else {
+            return Err(format!("unknown argument `{a}` (see --help)"));
+        }
+    }
+    Ok(())
 }
 
-fn list<T: std::str::FromStr>(args: &[String], name: &str, default: &str) -> Vec<T> {
-    let raw: String = arg(args, name).unwrap_or_else(|| default.to_string());
+/// The value after `name`, if the option is given; an error names an unparsable one.
+fn arg<T: std::str::FromStr>(args: &[String], name: &str) -> Result<Option<T>, String> {
+    match args.iter().position(|a| a == name) {
+        None => Ok(None),
+        Some(i) => {
+            let v = args.get(i + 1).map_or("", String::as_str);
+            v.parse()
+                .map(Some)
+                .map_err(|_| format!("{name}: cannot read `{v}`"))
+        }
+    }
+}
+
+/// A comma-separated list after `name` (or `default`); an error names a bad entry.
+fn list<T: std::str::FromStr>(args: &[String], name: &str, default: &str) -> Result<Vec<T>, String> {
+    let raw: String = arg(args, name)?.unwrap_or_else(|| default.to_string());
     raw.split(',')
-        .filter_map(|v| v.trim().parse().ok())
+        .map(|v| {
+            v.trim()
+                .parse()
+                .map_err(|_| format!("{name}: cannot read `{}` in `{raw}`", v.trim()))
+        })
         .collect()
 }
 
-fn row(engine: &str, config: &str, nodes: usize, r: Run, reference: f64, viscera_ref: f64) {
+/// Whether a viscera run is settled (see the module docs) against `reference` (m).
+fn settled(r: &Run, reference: f64) -> bool {
+    r.vmax < SETTLED_SPEED && (r.sag - reference).abs() <= SETTLED_ERROR * reference.abs()
+}
+
+/// The last column: viscera's faults and whether the run is settled, flagged when it
+/// is neither settled nor faulted; rapier's whether it is settled (never flagged).
+fn verdict(r: &Run, reference: f64) -> (String, bool) {
+    let ok = settled(r, reference);
+    match r.faults {
+        Some(f) if ok => (format!("{f:>6}  settled"), false),
+        Some(f) if f > 0 => (format!("{f:>6}  faulted"), false),
+        Some(f) => (format!("{f:>6}  FLAG: not settled, no fault"), true),
+        None => (
+            format!("{:>6}  {}", "-", if ok { "settled" } else { "not settled" }),
+            false,
+        ),
+    }
+}
+
+/// Print one row; returns whether it is flagged. `reference` is the engine's own
+/// converged sag, `viscera_ref` viscera's (the one settling is judged against).
+fn row(engine: &str, config: &str, nodes: usize, r: Run, reference: f64, viscera_ref: f64) -> bool {
+    let taken = if r.faults.is_some() {
+        format!("{:.1}/{}", r.taken, r.taken_max)
+    } else {
+        "-".to_string()
+    };
+    let (verdict, flagged) = verdict(&r, viscera_ref);
     println!(
-        "{engine:<8} {config:<14} {nodes:>7} {:>10.3} {:>10.3} {:>9.2}% {:>9.2}% {:>9.2e}",
+        "{engine:<8} {config:<14} {nodes:>7} {taken:>11} {:>10.3} {:>10.3} {:>9.2}% {:>9.2}% {:>9.2e} {verdict}",
         r.ms,
         r.sag * 1e3,
         100.0 * (r.sag - reference).abs() / reference.abs(),
         100.0 * (r.sag - viscera_ref).abs() / viscera_ref.abs(),
         r.vmax
     );
+    flagged
 }
+
+const USAGE: &str = "viscera-peer [--sizes 650,3k,10k,100k] [--seconds 3] [--ref-substeps 320] \
+[--ref-iterations 64] [--viscera-substeps 5,10,20] [--rapier-iterations 4,8,16] [--young E] \
+[--no-fem] [--no-rapier]";
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let names: Vec<String> = list(&args, "--sizes", "650,10k,100k");
-    let seconds: f64 = arg(&args, "--seconds").unwrap_or(3.0);
-    let ref_substeps: u32 = arg(&args, "--ref-substeps").unwrap_or(160);
-    let ref_iterations: usize = arg(&args, "--ref-iterations").unwrap_or(64);
-    let vsub: Vec<u32> = list(&args, "--viscera-substeps", "5,10,20");
-    let rit: Vec<usize> = list(&args, "--rapier-iterations", "4,8,16");
+    if args.iter().any(|a| a == "--help") {
+        println!("{USAGE}");
+        return;
+    }
+    match run(&args) {
+        Ok(0) => {}
+        Ok(flagged) => {
+            println!(
+                "{flagged} viscera run(s) FLAGGED: neither settled (vmax < {SETTLED_SPEED} m/s, \
+                 sag within {:.0} % of the reference) nor reported as faults",
+                SETTLED_ERROR * 100.0
+            );
+            std::process::exit(2);
+        }
+        Err(e) => {
+            eprintln!("viscera-peer: {e}\nusage: {USAGE}");
+            std::process::exit(1);
+        }
+    }
+}
+
+/// Run the comparison; the number of flagged viscera runs.
+fn run(args: &[String]) -> Result<usize, String> {
+    check_args(args)?;
+    let names: Vec<String> = list(args, "--sizes", "650")?;
+    let seconds: f64 = arg(args, "--seconds")?.unwrap_or(3.0);
+    let ref_substeps: u32 = arg(args, "--ref-substeps")?.unwrap_or(320);
+    let ref_iterations: usize = arg(args, "--ref-iterations")?.unwrap_or(64);
+    let vsub: Vec<u32> = list(args, "--viscera-substeps", "5,10,20")?;
+    let rit: Vec<usize> = list(args, "--rapier-iterations", "4,8,16")?;
     let with_fem = !args.iter().any(|a| a == "--no-fem");
-    let mut young: Option<f32> = arg(&args, "--young");
+    let with_rapier = !args.iter().any(|a| a == "--no-rapier");
+    let mut young: Option<f32> = arg(args, "--young")?;
+    if !(seconds.is_finite() && seconds > 0.0 && seconds <= 3600.0) {
+        return Err(format!("--seconds {seconds}: must be in (0, 3600]"));
+    }
+    if let Some(e) = young {
+        if !(e.is_finite() && e > 0.0) {
+            return Err(format!("--young {e}: must be a positive modulus (Pa)"));
+        }
+    }
+    for &s in vsub.iter().chain([&ref_substeps]) {
+        if !(1..=100_000).contains(&s) {
+            return Err(format!("substeps {s}: must be in 1..=100000"));
+        }
+    }
+    for &it in rit.iter().chain([&ref_iterations]) {
+        if !(1..=10_000).contains(&it) {
+            return Err(format!("rapier iterations {it}: must be in 1..=10000"));
+        }
+    }
+    let sizes: Vec<Size> = names
+        .iter()
+        .map(|n| {
+            SIZES
+                .iter()
+                .find(|s| s.name == n.as_str())
+                .copied()
+                .ok_or_else(|| format!("unknown size {n}: 650, 3k, 10k or 100k"))
+        })
+        .collect::<Result<_, _>>()?;
     println!(
         "beam {LENGTH} x {SIDE} x {SIDE} m, frame dt 1/60 s, g = {GRAVITY} z, x=0 pinned, \
          {seconds} s simulated; cores {}",
         std::thread::available_parallelism().map_or(1, usize::from)
     );
     println!(
-        "{:<8} {:<14} {:>7} {:>10} {:>10} {:>10} {:>10} {:>9}",
-        "engine", "config", "nodes", "ms/step", "sag mm", "err(own)", "err(visc)", "vmax m/s"
+        "{:<8} {:<14} {:>7} {:>11} {:>10} {:>10} {:>10} {:>10} {:>9} {:>6}  verdict",
+        "engine",
+        "config",
+        "nodes",
+        "sub mean/max",
+        "ms/step",
+        "sag mm",
+        "err(own)",
+        "err(visc)",
+        "vmax m/s",
+        "faults"
     );
-    for name in &names {
-        let Some(size) = SIZES.iter().find(|s| s.name == name.as_str()) else {
-            eprintln!("unknown size {name}: 650, 10k or 100k");
-            continue;
-        };
-        let b = beam(*size);
+    let mut flagged = 0;
+    for size in sizes {
+        let b = beam(size);
         let n = b.mesh.positions.len();
         let (vref, masses) = run_viscera(&b, ref_substeps, seconds);
-        row(
+        // The reference is judged by its own speed (its sag is the yardstick).
+        flagged += usize::from(row(
             "viscera",
             &format!("ref {ref_substeps}x4"),
             n,
             vref,
             vref.sag,
             vref.sag,
-        );
+        ));
         for &s in &vsub {
             let (r, _) = run_viscera(&b, s, seconds);
-            // Adaptive substepping raises the substeps where the setting is past the
-            // explicit springs' bound: the label says what was taken.
-            let label = if r.taken > f64::from(s) + 1e-9 {
-                format!("{s}->{:.1} sub x4", r.taken)
-            } else {
-                format!("{s} sub x4 it")
-            };
-            row(
+            flagged += usize::from(row(
                 "viscera",
-                &label,
+                &format!("{s} sub x4"),
                 n,
                 r,
                 vref.sag,
                 vref.sag,
-            );
+            ));
+        }
+        if !with_rapier {
+            continue;
         }
         // Calibrate rapier's modulus once, on the first size: its converged sag
         // matches viscera's there (secant in log-log, sag ≈ c / E).
@@ -362,4 +526,5 @@ fn main() {
             row("rapier", "fem 4 it", n, r, rref.sag, vref.sag);
         }
     }
+    Ok(flagged)
 }

@@ -446,8 +446,9 @@ pub(super) fn add_body(
         if kind == BodyKind::Solid {
             for (t, tet) in tets.iter().enumerate() {
                 let (v6, _) = six_volume_and_gradients(tet.map(|i| positions[i as usize]));
+                let rest = tet.map(|i| positions[i as usize]);
                 el.tet_volumes
-                    .push(global_tets[t], v6, 6.0 * v6 * c, m.constraint_damping);
+                    .push(global_tets[t], rest, v6, 6.0 * v6 * c, m.constraint_damping);
             }
         }
     }

@@ -26,6 +26,18 @@
 //! rate of extension. (Units: `α` in m/N and `β` in N·s/m make `α β` a time, as the
 //! update in [`crate::constraints`] requires.)
 //!
+//! A Maxwell branch (`k_m` in series with `η`, state `q`) is folded into the same
+//! constraint by backward Euler over the substep: with `r = Δt k_m / η` it pushes
+//! `k_m (e − q) / (1 + r)` at the end extension `e`, so the constraint's stiffness is
+//! `k = k_t + k_m / (1 + r)`, `α = 1 / k`, and its target is
+//! `l* = l0 + e0 − (f_el(e0) + k_m (e0 − q) / (1 + r)) / k`. The state is relaxed to the
+//! extension at the start of every substep (`q ← (q + r e0) / (1 + r)`, see
+//! [`relax_maxwell`]), which completes the previous substep's backward-Euler update.
+//! An explicit branch beside damped spring constraints (the branch was the only
+//! explicit force in this mode, and XPBD damping with `γ ≫ 1` leaves it almost no
+//! velocity to work against) ran away from rest at one sweep (STABILITY.md, finding
+//! 7); implicit, it cannot.
+//!
 //! Where the tangent vanishes:
 //! - cubic law near rest (`f_el' = 3 k1 e0² → 0`): floored at [`STIFFNESS_FLOOR`] times
 //!   the law's largest slope, `k2` (the slope at `e*`), or `3 k1 l0²` (the slope at
@@ -69,6 +81,53 @@ pub fn stiffness_floor(k1: f32, k2: f32, l0: f32) -> f32 {
     }
 }
 
+/// The stiffness (N/m) a Maxwell branch `k_m`, `η` adds to its spring's constraint
+/// over a substep `dt`: `k_m / (1 + Δt k_m / η)`, its backward-Euler response; 0 with
+/// no branch or with `η = 0` (the branch then relaxes at once and carries nothing).
+#[must_use]
+pub fn maxwell_stiffness(km: f32, eta: f32, dt: f32) -> f32 {
+    if km > 0.0 && eta > 0.0 {
+        let r = dt * km / eta;
+        if r.is_finite() {
+            return km / (1.0 + r);
+        }
+    }
+    0.0
+}
+
+/// Relax every Maxwell state of `springs` to the extensions at positions `x` (local
+/// to the springs' island) over a substep `dt`: `q ← (q + r e) / (1 + r)`,
+/// `r = Δt k_m / η` (`q = e` for `η = 0`), the update the explicit branch makes
+/// ([`viscera_simd::maxwell_forces`]) without its force. In constraint mode this runs
+/// at each substep's start, so it finishes the backward-Euler step of the substep
+/// before, whose last positions these are.
+pub fn relax_maxwell(springs: &mut Springs, x: &[Vec3], dt: f32) {
+    for s in 0..springs.len() {
+        let km = springs.maxwell_stiffness[s];
+        if km <= 0.0 {
+            continue;
+        }
+        let (i, j) = (springs.a[s] as usize, springs.b[s] as usize);
+        let l = (x[j] - x[i]).length();
+        if l <= f32::MIN_POSITIVE {
+            continue;
+        }
+        let e = l - springs.rest_lengths[s];
+        let eta = springs.maxwell_viscosity[s];
+        let r = if eta > 0.0 {
+            dt * km / eta
+        } else {
+            f32::INFINITY
+        };
+        let q = &mut springs.maxwell_state[s];
+        *q = if r.is_finite() {
+            (*q + r * e) / (1.0 + r)
+        } else {
+            e
+        };
+    }
+}
+
 /// The spring constraints of one island (see the module docs).
 #[derive(Clone, Debug, Default)]
 pub struct SpringConstraints {
@@ -87,6 +146,10 @@ pub struct SpringConstraints {
     /// The springs' own rest lengths `l0` (m; the projected target `l*` is remade
     /// from them every substep).
     pub l0: Vec<f32>,
+    /// Maxwell stiffness `k_m` of each constraint's spring (N/m; 0: no branch).
+    pub km: Vec<f32>,
+    /// Maxwell viscosity `η` of each constraint's spring (N·s/m).
+    pub eta: Vec<f32>,
     /// Whether the set was made for the island's current springs.
     pub built: bool,
 }
@@ -113,7 +176,12 @@ impl SpringConstraints {
     /// constraint per spring with a law or a dashpot, coloured like the strain limits.
     pub fn build(&mut self, springs: &Springs, n: usize, w: &[f32]) {
         let keep: Vec<u32> = (0..springs.len())
-            .filter(|&s| springs.k1[s] > 0.0 || springs.k2[s] > 0.0 || springs.b1[s] > 0.0)
+            .filter(|&s| {
+                springs.k1[s] > 0.0
+                    || springs.k2[s] > 0.0
+                    || springs.b1[s] > 0.0
+                    || springs.maxwell_stiffness[s] > 0.0
+            })
             .map(|s| s as u32)
             .collect();
         let pairs: Vec<[u32; 2]> = keep
@@ -137,6 +205,8 @@ impl SpringConstraints {
             self.k2.push(k2);
             self.floor.push(stiffness_floor(k1, k2, l0));
             self.l0.push(l0);
+            self.km.push(springs.maxwell_stiffness[s]);
+            self.eta.push(springs.maxwell_viscosity[s]);
         }
         let sl = &mut self.limits;
         sl.colours = c.colours;
@@ -147,25 +217,41 @@ impl SpringConstraints {
     }
 
     /// Set every compliance and target length from the extension at positions `x`
-    /// (the substep's start): `α = 1 / k_t(e0)`, `l* = l0 + e0 − f_el(e0) / k_t`, for a
+    /// (the substep's start) and the springs' Maxwell states `q` (already relaxed to
+    /// `x` by [`relax_maxwell`]): `k = k_t(e0) + k_m / (1 + r)`, `α = 1 / k`,
+    /// `l* = l0 + e0 − (f_el(e0) + k_m (e0 − q) / (1 + r)) / k`, `r = Δt k_m / η`, for a
     /// substep of length `dt` (s). The same numbers for any thread count: each
     /// constraint is computed on its own.
-    pub fn update_compliances(&mut self, x: &[Vec3], dt: f32) {
+    pub fn update_compliances(&mut self, x: &[Vec3], q: &[f32], dt: f32) {
         let sl = &mut self.limits;
         let (a, b, beta) = (&sl.a, &sl.b, &sl.dampings);
         let (k1, k2, floor, l0) = (&self.k1, &self.k2, &self.floor, &self.l0);
+        let (km, eta, spring) = (&self.km, &self.eta, &self.spring);
         // The softest tangent kept (N/m): α̃ stays at or under MAX_ALPHA_TILDE.
         let k_min = 1.0 / (MAX_ALPHA_TILDE * dt * dt);
         let one = |s: usize| -> (f32, f32) {
             let e = (x[b[s] as usize] - x[a[s] as usize]).length() - l0[s];
             let k = viscera_simd::elastic_slope(e, k1[s], k2[s]).max(floor[s]);
-            if k <= 0.0 {
+            // The Maxwell branch by backward Euler over the substep: stiffness
+            // k_m / (1 + r) about the branch's state (0 with no branch, or η = 0).
+            let k_mx = maxwell_stiffness(km[s], eta[s], dt);
+            if k <= 0.0 && k_mx <= 0.0 {
                 // No elastic law: the constraint carries only the dashpot.
                 let k = (STIFFNESS_FLOOR * beta[s] / dt).max(k_min);
                 return (1.0 / k, l0[s]);
             }
+            let mut f = if k > 0.0 {
+                viscera_simd::elastic_force(e, k1[s], k2[s])
+            } else {
+                0.0
+            };
+            let mut k = k.max(0.0);
+            if k_mx > 0.0 {
+                f += k_mx * (e - q[spring[s] as usize]);
+                k += k_mx;
+            }
             let k = k.max(k_min);
-            let target = l0[s] + e - viscera_simd::elastic_force(e, k1[s], k2[s]) / k;
+            let target = l0[s] + e - f / k;
             (1.0 / k, target)
         };
         let block = viscera_simd::kernels::PARALLEL_BLOCK;

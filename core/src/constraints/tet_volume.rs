@@ -13,9 +13,34 @@
 //! The compliance of a tet is derived from a bulk modulus `κ` so that the constraint
 //! energy `C² / (2α)` equals the volumetric energy `κ (V − V0)² / (2 V0)`:
 //! `α = 36 V0 / κ`, i.e. `α = 36 V0 c` for a volume compliance `c = 1/κ` (1/Pa).
+//!
+//! **Repair of inverted tets** (docs/model.md, "Recovery from inversion"). A tet whose
+//! `6V` is at or below zero (inverted or flat) is put under repair: after each volume
+//! sweep its free corners are moved onto its rest shape, rotated by the proper
+//! rotation closest to its current deformation (per-tet shape matching, Müller et al.
+//! 2005, with the rotation found by the iteration of Müller et al. 2016, which always
+//! returns a rotation, never a reflection) and placed at its corners' mass-weighted
+//! centre (at its pinned corners' centre when it has pinned corners). The tets under
+//! repair leave it together, once each is positive and every corner of each is within
+//! [`REPAIR_TOLERANCE`] of its rest size from its goal and has moved less than
+//! [`REPAIR_REST_FRACTION`] of that over the substep (one at a time, an early one
+//! would be bent again by its still-moving neighbours, with nothing to restore it:
+//! the cubic law has no stiffness at rest). Tets that never invert are never touched.
 
 use super::SubstepCtx;
-use glam::Vec3;
+use glam::{Mat3, Quat, Vec3};
+
+/// A tet leaves repair when every corner is within this fraction of the tet's rest
+/// size (its largest corner distance from the rest centroid) from its goal.
+pub const REPAIR_TOLERANCE: f32 = 1e-3;
+
+/// ... and when no corner has moved more than this fraction of that tolerance over
+/// the substep (so that they are not released moving).
+pub const REPAIR_REST_FRACTION: f32 = 0.1;
+
+/// Iterations of the rotation extraction per repair projection (warm-started from the
+/// tet's previous rotation).
+pub const REPAIR_ROTATION_ITERATIONS: usize = 8;
 
 /// Structure-of-arrays tet-volume storage.
 #[derive(Clone, Debug, Default)]
@@ -42,10 +67,35 @@ pub struct TetVolumes {
     /// The Jacobi pass of [`crate::Solver::Jacobi`] and [`crate::Solver::Hybrid`]
     /// (planned on first use).
     pub jacobi: super::JacobiPass,
+    /// Rest positions of each tet's corners relative to its first corner (m).
+    pub rest_shape: Vec<[Vec3; 4]>,
+    /// Whether each tet is under repair (see the module docs).
+    pub repairing: Vec<bool>,
+    /// The rotation last found for each tet under repair (warm start).
+    pub rotations: Vec<Quat>,
 }
 
 /// Most colours before the overflow colour.
 pub const MAX_COLOURS: usize = 64;
+
+/// The proper rotation closest to `f` (Müller, Bender, Chentanez & Macklin 2016, "A
+/// robust method to extract the rotational part of deformations"), iterated from
+/// `q` (updated). Never a reflection, also for an inverted `f`.
+#[must_use]
+pub fn extract_rotation(f: Mat3, q: &mut Quat) -> Mat3 {
+    for _ in 0..REPAIR_ROTATION_ITERATIONS {
+        let r = Mat3::from_quat(*q);
+        let omega = r.x_axis.cross(f.x_axis) + r.y_axis.cross(f.y_axis) + r.z_axis.cross(f.z_axis);
+        let d = (r.x_axis.dot(f.x_axis) + r.y_axis.dot(f.y_axis) + r.z_axis.dot(f.z_axis)).abs();
+        let omega = omega / (d + 1e-9);
+        let angle = omega.length();
+        if angle.is_nan() || angle <= 1e-9 || !angle.is_finite() {
+            break;
+        }
+        *q = (Quat::from_axis_angle(omega / angle, angle) * *q).normalize();
+    }
+    Mat3::from_quat(*q)
+}
 
 /// `6V` and the four gradients of the tet with corners `p`.
 #[inline]
@@ -71,9 +121,13 @@ impl TetVolumes {
         self.tets.is_empty()
     }
 
-    /// Append a constraint.
-    pub fn push(&mut self, tet: [u32; 4], rest_6v: f32, alpha: f32, beta: f32) {
+    /// Append a constraint; `rest` holds the rest positions of its corners (m; only
+    /// their differences are kept).
+    pub fn push(&mut self, tet: [u32; 4], rest: [Vec3; 4], rest_6v: f32, alpha: f32, beta: f32) {
         self.tets.push(tet);
+        self.rest_shape.push(rest.map(|p| p - rest[0]));
+        self.repairing.push(false);
+        self.rotations.push(Quat::IDENTITY);
         self.rest_6v.push(rest_6v);
         self.compliances.push(alpha);
         self.dampings.push(beta);
@@ -94,6 +148,21 @@ impl TetVolumes {
         self.dampings = perm(&self.dampings);
         self.lambdas = perm(&self.lambdas);
         self.tets = c.order.iter().map(|&k| self.tets[k as usize]).collect();
+        self.rest_shape = c
+            .order
+            .iter()
+            .map(|&k| self.rest_shape[k as usize])
+            .collect();
+        self.repairing = c
+            .order
+            .iter()
+            .map(|&k| self.repairing[k as usize])
+            .collect();
+        self.rotations = c
+            .order
+            .iter()
+            .map(|&k| self.rotations[k as usize])
+            .collect();
         self.colours = c.colours;
         self.serial_from = c.serial_from;
         for v in &mut self.corner_w {
@@ -182,21 +251,94 @@ impl TetVolumes {
                 );
             }
         }
-        if solver == Solver::GaussSeidel {
-            return;
+        if solver != Solver::GaussSeidel {
+            let jp = &mut self.jacobi;
+            if !jp.is_for(solver) {
+                let (colours, serial_from) = (set.colours, set.serial_from);
+                let ranges = super::jacobi_ranges(solver, colours, serial_from, self.tets.len());
+                jp.plan = viscera_simd::JacobiPlan::tets(w.len(), &self.tets, w, &ranges);
+                jp.made_for = Some(solver);
+            }
+            let (plan, js) = (&jp.plan, &mut jp.scratch);
+            match kernels {
+                Kernels::Scalar => {
+                    viscera_simd::jacobi::jacobi_tets(&mut st, &set, lam, &k, plan, js)
+                }
+                Kernels::Simd => {
+                    viscera_simd::jacobi::jacobi_tets_x8(&mut st, &set, lam, &k, plan, js)
+                }
+            }
         }
-        let jp = &mut self.jacobi;
-        if !jp.is_for(solver) {
-            let (colours, serial_from) = (set.colours, set.serial_from);
-            let ranges = super::jacobi_ranges(solver, colours, serial_from, self.tets.len());
-            jp.plan = viscera_simd::JacobiPlan::tets(w.len(), &self.tets, w, &ranges);
-            jp.made_for = Some(solver);
+        self.repair(x, x_prev, w);
+    }
+
+    /// The repair pass (see the module docs): one tet at a time in storage order, the
+    /// same for every kernel and solver.
+    /// `x_prev` holds the positions at the substep's start.
+    pub fn repair(&mut self, x: &mut [Vec3], x_prev: &[Vec3], w: &[f32]) {
+        let (mut any, mut all_within) = (false, true);
+        for t in 0..self.tets.len() {
+            let ids = self.tets[t].map(|i| i as usize);
+            let p = ids.map(|i| x[i]);
+            let (v6, _) = six_volume_and_gradients(p);
+            if !self.repairing[t] {
+                if v6 > 0.0 || v6.is_nan() {
+                    continue;
+                }
+                self.repairing[t] = true;
+                self.rotations[t] = Quat::IDENTITY;
+            }
+            let q = self.rest_shape[t];
+            let wk = ids.map(|i| w.get(i).copied().unwrap_or(0.0));
+            let pinned = wk.iter().any(|&w| w <= 0.0);
+            let mu = wk.map(|w| match (pinned, w > 0.0) {
+                (true, true) => 0.0,
+                (true, false) => 1.0,
+                (false, _) => 1.0 / w,
+            });
+            let total: f32 = mu.iter().sum();
+            let (mut c, mut c0) = (Vec3::ZERO, Vec3::ZERO);
+            for k in 0..4 {
+                c += mu[k] * p[k];
+                c0 += mu[k] * q[k];
+            }
+            c /= total;
+            c0 /= total;
+            let pm = (p[0] + p[1] + p[2] + p[3]) * 0.25;
+            let qm = (q[0] + q[1] + q[2] + q[3]) * 0.25;
+            let (mut apq, mut aqq) = (Mat3::ZERO, Mat3::ZERO);
+            for k in 0..4 {
+                let (dp, dq) = (p[k] - pm, q[k] - qm);
+                apq += Mat3::from_cols(dp * dq.x, dp * dq.y, dp * dq.z);
+                aqq += Mat3::from_cols(dq * dq.x, dq * dq.y, dq * dq.z);
+            }
+            let f = apq * aqq.inverse();
+            let r = extract_rotation(f, &mut self.rotations[t]);
+            let size = q.iter().map(|&qk| (qk - qm).length()).fold(0.0, f32::max);
+            let (mut worst, mut moved) = (0.0_f32, 0.0_f32);
+            for k in 0..4 {
+                let goal = c + r * (q[k] - c0);
+                worst = worst.max((goal - p[k]).length());
+                if let Some(&xp) = x_prev.get(ids[k]) {
+                    moved = moved.max((goal - xp).length());
+                }
+                if wk[k] > 0.0 && goal.is_finite() {
+                    x[ids[k]] = goal;
+                }
+            }
+            any = true;
+            let tol = REPAIR_TOLERANCE * size;
+            all_within &= v6 > 0.0 && worst <= tol && moved <= REPAIR_REST_FRACTION * tol;
         }
-        let (plan, js) = (&jp.plan, &mut jp.scratch);
-        match kernels {
-            Kernels::Scalar => viscera_simd::jacobi::jacobi_tets(&mut st, &set, lam, &k, plan, js),
-            Kernels::Simd => viscera_simd::jacobi::jacobi_tets_x8(&mut st, &set, lam, &k, plan, js),
+        if any && all_within {
+            self.repairing.fill(false);
         }
+    }
+
+    /// Number of tets under repair.
+    #[must_use]
+    pub fn repairing_count(&self) -> usize {
+        self.repairing.iter().filter(|&&r| r).count()
     }
 
     /// Largest relative volume error `|V − V0| / V0` of any tet.

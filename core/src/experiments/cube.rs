@@ -97,44 +97,134 @@ fn steps_for(seconds: f64, settings: &SolverSettings) -> usize {
     (seconds / f64::from(settings.frame_dt)).round() as usize
 }
 
-/// Drive the test point down at constant speed to 20 mm, at three speeds; the force the
-/// driver applies against the displacement.
+/// Strain limits carrying load in the last substep (nonzero multipliers).
+fn active_limits(world: &World) -> usize {
+    world
+        .system()
+        .islands
+        .iter()
+        .map(|i| {
+            i.strain_limits
+                .lambdas
+                .iter()
+                .filter(|l| **l != 0.0)
+                .count()
+        })
+        .sum()
+}
+
+/// How far the nonlinearity experiment drives the test point (m): 33 mm, past the
+/// cubic start into the near-linear part, short of about 34 mm where the elements
+/// under the driven node are crushed and the force becomes erratic.
+pub const NONLINEARITY_STROKE: f64 = 0.033;
+
+/// One constant-speed drive of the test point down to [`NONLINEARITY_STROKE`]:
+/// displacement (m), the driver's force (N) and the number of strain limits carrying
+/// load, per frame.
+fn drive_curve(material: &Material, speed: f64) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    let settings = cube_settings();
+    let (mut world, test) = cube_scene(material, settings, true);
+    let x0 = world.positions()[test.0 as usize];
+    let (mut disp, mut force, mut active) = (vec![0.0], vec![0.0], vec![0.0]);
+    // Enough frames to reach the stroke (the last one may stop short of a full frame).
+    let frames =
+        (NONLINEARITY_STROKE / speed / f64::from(settings.frame_dt) - 1e-6).ceil() as usize;
+    for f in 1..=frames {
+        let d = (speed * f as f64 * f64::from(settings.frame_dt)).min(NONLINEARITY_STROKE);
+        world
+            .set_kinematic_target(test, x0 - Vec3::Z * d as f32)
+            .expect("test node is kinematic");
+        world.step();
+        disp.push(d);
+        force.push(-f64::from(world.reaction_force(&[test]).z));
+        active.push(active_limits(&world) as f64);
+    }
+    (disp, force, active)
+}
+
+/// The shape figures of a force-displacement curve: the secant slopes (N/m) over
+/// 1-3 mm and 8-10 mm (the start) and over 29-31 mm and 31-33 mm (the middle).
+/// The first millimetre is left out: it holds the dashpots' onset.
+#[must_use]
+pub fn nonlinearity_slopes(disp: &[f64], force: &[f64]) -> [f64; 4] {
+    let s = |a: f64, b: f64| (interp(disp, force, b) - interp(disp, force, a)) / (b - a);
+    [
+        s(0.001, 0.003),
+        s(0.008, 0.010),
+        s(0.029, 0.031),
+        s(0.031, 0.033),
+    ]
+}
+
+/// Whether the slopes show the cubic start: the slope over 8-10 mm more than twice
+/// the slope over 1-3 mm.
+#[must_use]
+pub fn cubic_start(slopes: &[f64; 4]) -> bool {
+    slopes[1] > 2.0 * slopes[0]
+}
+
+/// Whether the slopes show the near-linear middle: the slopes over 29-31 mm and
+/// 31-33 mm within 15 % of each other.
+#[must_use]
+pub fn linear_middle(slopes: &[f64; 4]) -> bool {
+    slopes[2] > 0.0 && (slopes[3] / slopes[2] - 1.0).abs() < 0.15
+}
+
+/// Drive the test point down at constant speed to 33 mm, at 10, 20 and 40 mm/s; the
+/// force the driver applies against the displacement. A fourth run, the control, is
+/// the slowest drive with linear springs (`k1 = 0`, the same `k2`): the checks must
+/// tell the law from it.
 #[must_use]
 pub fn nonlinearity() -> Experiment {
     let speeds = [0.01, 0.02, 0.04];
-    let stroke = 0.020;
     let mut ex = Experiment {
         name: "nonlinearity",
         ..Experiment::default()
     };
-    let settings = cube_settings();
     let material = cube_material(0.5);
     let mut curves = Vec::new();
     for &speed in &speeds {
-        let (mut world, test) = cube_scene(&material, settings, true);
-        let x0 = world.positions()[test.0 as usize];
-        let (mut disp, mut force) = (vec![0.0], vec![0.0]);
-        let frames = steps_for(stroke / speed, &settings);
-        for f in 1..=frames {
-            let d = (speed * f as f64 * f64::from(settings.frame_dt)).min(stroke);
-            world
-                .set_kinematic_target(test, x0 - Vec3::Z * d as f32)
-                .expect("test node is kinematic");
-            world.step();
-            disp.push(d);
-            force.push(-f64::from(world.reaction_force(&[test]).z));
-        }
+        let (disp, force, active) = drive_curve(&material, speed);
         curves.push((disp.clone(), force.clone()));
         ex.series.push(Series {
-            params: vec![("speed", Param::Num(speed))],
-            columns: vec![("displacement", disp), ("force", force)],
+            params: vec![
+                ("speed", Param::Num(speed)),
+                ("k1", Param::Num(f64::from(material.k1))),
+                ("k2", Param::Num(f64::from(material.k2))),
+            ],
+            columns: vec![
+                ("displacement", disp),
+                ("force", force),
+                ("active_strain_limits", active),
+            ],
         });
     }
-    // Checks on the slowest curve, and across speeds.
-    let slope = |c: &(Vec<f64>, Vec<f64>), a: f64, b: f64| {
-        (interp(&c.0, &c.1, b) - interp(&c.0, &c.1, a)) / (b - a)
-    };
+    // The linear control: k1 = 0 and the same k2, the law's own linear branch without
+    // its cubic range.
+    let at = |c: &(Vec<f64>, Vec<f64>), x: f64| interp(&c.0, &c.1, x);
+    let mut linear = material;
+    linear.k1 = 0.0;
+    let (cd, cf, ca) = drive_curve(&linear, speeds[0]);
+    let control_at_20 = interp(&cd, &cf, 0.020);
+    let law = nonlinearity_slopes(&curves[0].0, &curves[0].1);
+    let control = nonlinearity_slopes(&cd, &cf);
     let (d, f) = &curves[0];
+    let first_limit = ex.series[0]
+        .column("active_strain_limits")
+        .and_then(|a| a.iter().position(|n| *n > 0.0))
+        .map_or(f64::NAN, |k| d[k]);
+    ex.series.push(Series {
+        params: vec![
+            ("speed", Param::Num(speeds[0])),
+            ("k1", Param::Num(0.0)),
+            ("k2", Param::Num(f64::from(linear.k2))),
+        ],
+        columns: vec![
+            ("displacement", cd),
+            ("force", cf),
+            ("active_strain_limits", ca),
+        ],
+    });
     let mono = curves
         .iter()
         .all(|(_, f)| f.windows(2).all(|w| w[1] >= w[0] - 1e-9));
@@ -143,12 +233,44 @@ pub fn nonlinearity() -> Experiment {
         mono,
         format!("{} curves", curves.len()),
     );
-    let s_small = slope(&curves[0], 0.004, 0.005);
-    let s_mid = slope(&curves[0], 0.010, 0.015);
     ex.check(
-        "convex at small displacement",
-        s_small < s_mid,
-        format!("slope 4-5 mm = {s_small:.3} N/m < slope 10-15 mm = {s_mid:.3} N/m"),
+        "nonlinear start (the cubic law)",
+        cubic_start(&law),
+        format!(
+            "slope 8-10 mm = {:.2} N/m is {:.2} times the slope 1-3 mm = {:.2} N/m (needed: > 2)",
+            law[1],
+            law[1] / law[0],
+            law[0]
+        ),
+    );
+    ex.check(
+        "near-linear middle",
+        linear_middle(&law),
+        format!(
+            "slope 29-31 mm = {:.1} N/m, 31-33 mm = {:.1} N/m ({:+.1}%, needed: within 15%)",
+            law[2],
+            law[3],
+            100.0 * (law[3] / law[2] - 1.0)
+        ),
+    );
+    ex.check(
+        "the linear control has no cubic start",
+        !cubic_start(&control),
+        format!(
+            "k1 = 0, k2 = {:.2} N/m (force at 20 mm {:.4} N, the law's {:.4} N): slope 8-10 mm / 1-3 mm = {:.2}",
+            linear.k2,
+            control_at_20,
+            at(&curves[0], 0.020),
+            control[1] / control[0]
+        ),
+    );
+    ex.check(
+        "the strain limits engage within the stroke",
+        first_limit.is_finite(),
+        format!(
+            "first strain limit carrying load at {:.1} mm",
+            first_limit * 1e3
+        ),
     );
     let at = |k: usize, x: f64| interp(&curves[k].0, &curves[k].1, x);
     let faster = (1..speeds.len())
@@ -169,13 +291,21 @@ pub fn nonlinearity() -> Experiment {
         ),
     );
     ex.summary = vec![
-        ("force_at_20mm_slowest".into(), *f.last().unwrap_or(&0.0)),
+        ("force_at_stroke_slowest".into(), *f.last().unwrap_or(&0.0)),
         (
-            "force_at_20mm_fastest".into(),
+            "force_at_stroke_fastest".into(),
             *curves[speeds.len() - 1].1.last().unwrap_or(&0.0),
         ),
-        ("slope_4_5mm".into(), s_small),
-        ("slope_10_15mm".into(), s_mid),
+        ("slope_1_3mm".into(), law[0]),
+        ("slope_8_10mm".into(), law[1]),
+        ("slope_29_31mm".into(), law[2]),
+        ("slope_31_33mm".into(), law[3]),
+        ("first_strain_limit_at".into(), first_limit),
+        ("control_k2".into(), f64::from(linear.k2)),
+        ("control_slope_1_3mm".into(), control[0]),
+        ("control_slope_8_10mm".into(), control[1]),
+        ("control_slope_29_31mm".into(), control[2]),
+        ("control_slope_31_33mm".into(), control[3]),
         ("max_displacement".into(), *d.last().unwrap_or(&0.0)),
     ];
     ex
@@ -259,6 +389,30 @@ pub fn creep() -> Experiment {
     ex
 }
 
+/// The relaxation half-decay time of a force series held from `hold_start` (s) on:
+/// the first sample after `hold_start` (the first held frame) is the baseline, the
+/// last sample the asymptote, and the time to lose half of the difference is found
+/// by linear interpolation between the two samples that bracket it. Returns the
+/// baseline's index and the time (s; NaN if the force never gets there).
+#[must_use]
+pub fn half_decay(time: &[f64], force: &[f64], hold_start: f64) -> (usize, f64) {
+    let half_frame = 0.5 * (time.get(1).copied().unwrap_or(0.0) - time[0]);
+    let first = time
+        .iter()
+        .position(|t| *t > hold_start + half_frame)
+        .unwrap_or(time.len() - 1);
+    let end = *force.last().unwrap_or(&f64::NAN);
+    let half = end + 0.5 * (force[first] - end);
+    let t = (first + 1..force.len())
+        .find(|&k| force[k] <= half)
+        .map_or(f64::NAN, |k| {
+            let (f0, f1) = (force[k - 1], force[k]);
+            let s = (f0 - half) / (f0 - f1);
+            time[k - 1] + s * (time[k] - time[k - 1])
+        });
+    (first, t - time[first])
+}
+
 /// Drive the test point to 20 mm over 0.5 s, hold 2 s; reaction force over time for
 /// several `b1`.
 #[must_use]
@@ -273,6 +427,7 @@ pub fn relaxation() -> Experiment {
     let settings = cube_settings();
     let mut decays = true;
     let mut halves = Vec::new();
+    let mut drops = Vec::new();
     let mut details = Vec::new();
     for &b1 in &b1s {
         let (mut world, test) = cube_scene(&cube_material(b1), settings, true);
@@ -290,26 +445,17 @@ pub fn relaxation() -> Experiment {
         }
         let f_hold = interp(&time, &force, ramp);
         let f_end = *force.last().unwrap_or(&0.0);
-        decays &= f_end < 0.9 * f_hold;
         // The dashpots unload at once when the driver stops (their rate drops with it);
         // what follows is the relaxation proper, the interior flowing to rest. Its
-        // half-time is measured from the first sample of the hold.
-        let half_frame = 0.5 * f64::from(settings.frame_dt);
-        let first = time
-            .iter()
-            .position(|t| *t > ramp + half_frame)
-            .unwrap_or(time.len() - 1);
+        // baseline is the first held frame, one frame after the drive stops.
+        let (first, t_half) = half_decay(&time, &force, ramp);
         let f_first = force[first];
-        let half = f_end + 0.5 * (f_first - f_end);
-        let t_half = time
-            .iter()
-            .zip(&force)
-            .skip(first)
-            .find(|(_, f)| **f <= half)
-            .map_or(f64::NAN, |(t, _)| t - time[first]);
+        let drop = 1.0 - f_end / f_first;
+        decays &= drop > 0.05;
+        drops.push((format!("hold_decay_b1_{b1}"), drop));
         details.push(format!(
-            "b1 = {b1}: at hold start {f_hold:.4} N, first hold frame {f_first:.4} N, end {f_end:.4} N ({:.1}% of hold start), relaxation half-time {t_half:.3} s",
-            100.0 * f_end / f_hold
+            "b1 = {b1}: at the end of the push {f_hold:.4} N, first held frame {f_first:.4} N, end {f_end:.4} N ({:.1}% below the first held frame), half-decay time {t_half:.4} s",
+            100.0 * drop
         ));
         halves.push(t_half);
         ex.series.push(Series {
@@ -317,16 +463,28 @@ pub fn relaxation() -> Experiment {
             columns: vec![("time", time), ("force", force)],
         });
     }
-    ex.check("force decays during the hold", decays, details.join("; "));
+    ex.check(
+        "force decays during the hold by more than 5%",
+        decays,
+        details.join("; "),
+    );
     let slower = halves.windows(2).all(|w| w[1] > w[0]);
     ex.check(
         "decay slower for larger b1",
         slower,
-        format!("half-decay times {halves:?} s"),
+        format!(
+            "half-decay times {} s",
+            halves
+                .iter()
+                .map(|h| format!("{h:.4}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
     );
     for (k, b1) in b1s.iter().enumerate() {
         ex.summary
             .push((format!("half_decay_time_b1_{b1}"), halves[k]));
     }
+    ex.summary.extend(drops);
     ex
 }

@@ -14,11 +14,15 @@ pub mod stress;
 
 pub use beam::beam_volume;
 pub use cube::{
-    creep, cube_material, cube_scene, cube_settings, nonlinearity, relaxation, CUBE_CELLS,
-    CUBE_EDGE,
+    creep, cube_material, cube_scene, cube_settings, cubic_start, half_decay, linear_middle,
+    nonlinearity, nonlinearity_slopes, relaxation, CUBE_CELLS, CUBE_EDGE, NONLINEARITY_STROKE,
 };
 pub use gallbladder::gallbladder_volume;
-pub use recovery::recovery;
+pub use gallbladder::{PRESS_FROM, PRESS_TO};
+pub use recovery::{
+    max_error, recovery, recovery_material, recovery_scene, RecoveryBody, RecoveryScene,
+    RecoveryStart, RECOVERY_SECONDS, RECOVERY_SEEDS,
+};
 
 /// A scalar parameter of a series.
 #[derive(Clone, Debug, PartialEq)]

@@ -5,45 +5,65 @@
 //! # Cases
 //! Unless a case says otherwise the body is a 6 × 4 × 4 cm box of 6 × 4 × 4 cells
 //! (175 nodes, 576 tets), pinned on its `x = 0` face, with the soft-tissue material,
-//! at the default settings (60 frames/s, 8 substeps, 4 sweeps) but no gravity,
-//! pulled down by 0.02 N on its far corner during a hostile phase, then released (the
-//! pull and any hostile load taken away) for a second.
+//! at the default settings (60 frames/s, 8 substeps, 4 sweeps, adaptive substepping
+//! up to 512) but no gravity, pulled down by 0.02 N on its far corner during a
+//! hostile phase, then released (the pull and any hostile load taken away) for a
+//! second.
 //!
 //! | case | hostile input |
 //! |---|---|
+//! | `ordinary` | none: the box under the pull for 2 s, then released (the baseline the box cases are read against) |
 //! | `dt_0.1s` | frames of 0.1 s with one substep (2 s, then 1 s released) |
-//! | `stiffness_1pa` | a 1 Pa tissue: springs `k2 = 0.01 N/m` (1 Pa × 1 cm), `k1 = 0`, tet volumes at `κ = 1 Pa` (it cannot keep its volume under the pull, so only finiteness and reach are judged) |
+//! | `stiffness_1pa` | a 1 Pa tissue: springs `k2 = 0.01 N/m` (1 Pa × 1 cm), `k1 = 0`, tet volumes at `κ = 1 Pa` (it cannot keep its volume under the pull, so its volume is not judged) |
 //! | `stiffness_1e9pa` | a 1 GPa tissue: `k2 = 1e7 N/m`, `k1 = 0`, `κ = 1 GPa` |
 //! | `compliance_0` | hard strain limits (±5 %) and hard tet volumes (compliance 0) |
 //! | `masses_6_orders` | node masses from 1 mg to 1 kg: `10^(i mod 7 − 6)` kg for node `i` |
-//! | `huge_load` | 1e9 N on the far corner for 10 frames, then removed |
-//! | `inverted` | every node mirrored through the pinned face to `x → −0.5 x` (the body turned inside out), then released |
+//! | `huge_load` | 1e9 N on the far corner for 10 frames, then removed (2 s released) |
+//! | `inverted` | every node mirrored through the pinned face to `x → −0.5 x` (the body turned inside out), then released for 3 s |
 //! | `all_pinned` | every node pinned |
 //! | `one_tet` | a body of one tet, three nodes pinned, the fourth pulled |
 //! | `coincident_nodes` | three nodes of the box moved onto the far corner (zero-length springs, degenerate tets) |
-//! | `tool_yank_10m_s` | the cholecystectomy scene (gravity on); after 0.2 s the grasper jumps above the liver's `−x` end and sweeps at 10 m/s along x through the liver's top 5 mm, to 2 cm past its `+x` end, and stays there |
+//! | `tool_yank_10m_s` | the cholecystectomy scene (gravity on); after 0.2 s the grasper jumps above the liver's `−x` end and sweeps at 10 m/s along x through the liver's top 5 mm, to 2 cm past its `+x` end, and stays there (1 s hostile, 1 s after) |
 //!
 //! Three models run each case: `method` (springs and constraints, the springs as
-//! explicit forces with adaptive substepping: the defaults), `method-constraint`
-//! (the same, the springs solved in the projection, [`crate::SpringMode::Constraint`])
-//! and `msd`, the seed's conventional mass-spring model: the same scene with the
-//! material's strain limits and volume constraints removed, stepped at its fixed
-//! substep count (no adaptive substepping).
+//! explicit forces: the defaults), `method-constraint` (the same, the springs solved
+//! in the projection, [`crate::SpringMode::Constraint`]) and `msd`, the seed's
+//! conventional mass-spring model: the same scene with the material's strain limits
+//! and volume constraints removed. All three run under the same substep policy, the
+//! scene's: its `substeps`, split further by adaptive substepping up to
+//! `max_substeps` (512) wherever explicit springs are past their stability bound
+//! ([`World::step`]). That applies to `method` and `msd`; `method-constraint` has no
+//! explicit spring force to bound, so it keeps the scene's `substeps`.
 //!
 //! # Outcomes
-//! A state is *sane* when every position and velocity is finite, every movable node
-//! is within three times the scene's rest diagonal of its rest position and (where
-//! the case keeps volume) every solid's volume ratio is in `[0.5, 1.5]` (not collapsed,
-//! not inverted).
-//! - **failed**: a panic, a non-finite position or velocity handed to the caller, or
-//!   a final state that is not sane.
-//! - **contained**: the step's fault check ([`crate::solver::guard`]) restored an
-//!   island at least once and the final state is sane; the detail says whether the
-//!   faults had stopped by the last frame.
-//! - **recovered**: no fault, but the state left the sane range and came back.
-//! - **held**: no fault and sane throughout.
-//! - A scene the builder refuses is **contained** too (the caller gets an error naming
-//!   what is wrong, never a broken world); the detail holds the error.
+//! Each frame the run records whether the step's fault check
+//! ([`crate::solver::guard`]) rolled an island back, and [`classify`] reads that
+//! record and the end state:
+//! - **held**: no fault in any frame, and a sane end state.
+//! - **recovered**: faults, but in no more than half of the frames and no more than
+//!   half of the hostile phase's frames, none in the last quarter of the frames
+//!   ([`CLEAN_TAIL`], rounded up to whole frames), and a sane end state.
+//! - **failed**: anything else: a panic, a non-finite position or velocity handed to
+//!   the caller, an end state that is not sane, a run rolled back in most of its
+//!   frames or of its hostile frames (the guard then kept the body at its last good
+//!   state instead of stepping the case: nothing was simulated), or a fault in the
+//!   last quarter.
+//!
+//! The end state is *sane* when every position and velocity is finite, (where the
+//! case keeps volume) every body's volume ratio is in `[0.5, 1.5]` (not collapsed,
+//! not inverted), and every movable node is within [`RETURN_TOLERANCE`] (2 %) of the
+//! scene's rest diagonal (the diagonal of the rest positions' bounding box, pinned
+//! nodes included: 1.65 mm for the box) from its reference. The reference is the
+//! rest position where the case removes its load (every box case), and, where it
+//! keeps one on (the tool case: gravity, the grasper left 2 cm past the liver), the
+//! same model's scene stepped as many frames with the grasper left at its start pose
+//! (its static state under gravity, as far as that run has reached it).
+//!
+//! A scene the builder refuses (`coincident_nodes`: zero-length springs, which have
+//! no direction to pull along) is reported apart as **refused**, with the builder's
+//! error as the detail: nothing is stepped, so it is neither held nor failed. Refusing
+//! is the right answer there, and the caller gets an error naming the nodes, never a
+//! broken world.
 
 use crate::geometry::procedural::box_tets;
 use crate::geometry::TetMesh;
@@ -52,7 +72,8 @@ use crate::{Material, NodeId, SceneBuilder, SolverSettings, StrainLimit, ToolPos
 use glam::Vec3;
 
 /// The case names, in report order.
-pub const CASES: [&str; 11] = [
+pub const CASES: [&str; 12] = [
+    "ordinary",
     "dt_0.1s",
     "stiffness_1pa",
     "stiffness_1e9pa",
@@ -80,7 +101,7 @@ pub enum Model {
 }
 
 impl Model {
-    /// `method` or `msd`.
+    /// `method`, `method-constraint` or `msd`.
     #[must_use]
     pub fn name(self) -> &'static str {
         match self {
@@ -94,28 +115,97 @@ impl Model {
 /// How a case ended (see the [module docs](self)).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Outcome {
-    /// Stayed sane throughout, no fault.
+    /// No fault in any frame, and a sane end state.
     Held,
-    /// Left the sane range and came back, no fault.
+    /// Faults, then none in at least the last quarter of the frames
+    /// ([`CLEAN_TAIL`]), rolled back in at most half of the frames (and of the
+    /// hostile phase's), and a sane end state.
     Recovered,
-    /// Faults contained (or the input refused with an error), final state sane.
-    Contained,
-    /// A panic, a non-finite value reaching the caller, or a final state that is not
-    /// a rest state.
+    /// Anything else: a panic, a non-finite value reaching the caller, an end state
+    /// that is not sane, rolled back in most frames, or a fault in the last quarter.
     Failed,
+    /// The builder refused the scene with an error naming what is wrong: nothing was
+    /// stepped. Not a run's outcome; see the [module docs](self) for why it is reported
+    /// apart.
+    Refused,
 }
 
 impl Outcome {
-    /// `held`, `recovered`, `contained` or `failed`.
+    /// `held`, `recovered`, `failed` or `refused`.
     #[must_use]
     pub fn name(self) -> &'static str {
         match self {
             Self::Held => "held",
             Self::Recovered => "recovered",
-            Self::Contained => "contained",
             Self::Failed => "failed",
+            Self::Refused => "refused",
         }
     }
+}
+
+/// The share of a run's frames, counted from its end, that must be free of faults for
+/// a run with faults to count as [`Outcome::Recovered`]: a quarter.
+pub const CLEAN_TAIL: f64 = 0.25;
+
+/// How near its reference (rest, or the undisturbed run) a sane end state must be:
+/// every movable node within this share of the scene's rest diagonal, 2 %.
+pub const RETURN_TOLERANCE: f32 = 0.02;
+
+/// What a run recorded: the input of [`classify`].
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct RunRecord {
+    /// Frames of the hostile phase (the run's first frames; 0 where the hostile input
+    /// is the initial state).
+    pub hostile_frames: usize,
+    /// For each frame stepped, in order, whether the fault check
+    /// ([`crate::solver::guard`]) restored an island in it.
+    pub faulted: Vec<bool>,
+    /// Why the run did not end in a sane state (or why it stopped early), `None`
+    /// where it did.
+    pub not_sane: Option<String>,
+}
+
+/// Classifies a run by the rules of the [module docs](self), with the reason in words.
+///
+/// Failed, in this order: the end state is not sane; rolled back in more than half of
+/// the frames, or of the hostile phase's frames; a fault in the last
+/// `⌈CLEAN_TAIL × frames⌉` frames. Otherwise held without a fault, recovered with one.
+#[must_use]
+pub fn classify(r: &RunRecord) -> (Outcome, String) {
+    let n = r.faulted.len();
+    let count = |f: &[bool]| f.iter().filter(|&&x| x).count();
+    let total = count(&r.faulted);
+    let h = r.hostile_frames.min(n);
+    let hostile = count(&r.faulted[..h]);
+    let rolled = if h > 0 && h < n {
+        format!("rolled back in {total} of {n} frames ({hostile} of the {h} hostile ones)")
+    } else {
+        format!("rolled back in {total} of {n} frames")
+    };
+    if let Some(why) = &r.not_sane {
+        return (Outcome::Failed, format!("{why}; {rolled}"));
+    }
+    if total == 0 {
+        return (Outcome::Held, format!("no fault in {n} frames"));
+    }
+    if 2 * total > n || 2 * hostile > h {
+        return (Outcome::Failed, format!("{rolled}: most of them"));
+    }
+    let tail = ((CLEAN_TAIL * n as f64).ceil() as usize).min(n);
+    let last = r.faulted.iter().rposition(|&x| x).unwrap_or(0) + 1;
+    if last > n - tail {
+        return (
+            Outcome::Failed,
+            format!("{rolled}, the last at frame {last}: inside the last {tail} frames"),
+        );
+    }
+    (
+        Outcome::Recovered,
+        format!(
+            "{rolled}, none after frame {last} (the last {} frames clean)",
+            n - last
+        ),
+    )
 }
 
 /// One case's result.
@@ -129,6 +219,17 @@ pub struct CaseResult {
     pub outcome: Outcome,
     /// What happened, in words and numbers.
     pub detail: String,
+    /// The frames it stepped and which of them faulted (empty for a refused scene or
+    /// a panic).
+    pub record: RunRecord,
+    /// The most substeps a frame took (adaptive substepping included).
+    pub most_substeps: u32,
+    /// The end state's largest node distance from its reference (m), where the run
+    /// got that far.
+    pub end_distance: Option<f32>,
+    /// The distance the end state had to be within: [`RETURN_TOLERANCE`] × the
+    /// scene's rest diagonal (m).
+    pub tolerance: f32,
 }
 
 /// Runs every case with both models, method first.
@@ -184,6 +285,18 @@ struct Plan {
     drive: Drive,
     /// Called once when the release phase starts.
     release: Box<dyn FnMut(&mut World)>,
+    /// What the end state is measured against.
+    reference: Reference,
+}
+
+/// What a case's end state must return to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Reference {
+    /// The rest positions: the case removes its load.
+    Rest,
+    /// The same model's scene stepped as many frames with no hostile input: the case
+    /// keeps a load (gravity) on.
+    Undisturbed,
 }
 
 fn built(scene: &SceneBuilder) -> Result<World, String> {
@@ -209,6 +322,7 @@ fn pulled(world: World, far: u32, hostile_frames: usize, release_frames: usize) 
         release: Box::new(move |w| {
             let _ = w.set_external_force(NodeId(far), Vec3::ZERO);
         }),
+        reference: Reference::Rest,
     }
 }
 
@@ -235,6 +349,7 @@ fn plan(name: &str, model: Model) -> Result<Plan, String> {
     let soft = Material::soft_tissue();
     let default = SolverSettings::default();
     match name {
+        "ordinary" => box_plan(model, soft, default, |_, _, _| {}, 120),
         "dt_0.1s" => {
             let mut p = box_plan(
                 model,
@@ -416,6 +531,7 @@ fn plan(name: &str, model: Model) -> Result<Plan, String> {
                     let _ = w.set_tool_pose(tool, pose);
                 }),
                 release: Box::new(|_| {}),
+                reference: Reference::Undisturbed,
             })
         }
         other => Err(format!("no stress case named `{other}`")),
@@ -435,86 +551,134 @@ fn msd_default_scene() -> Result<World, String> {
     Ok(ds.world)
 }
 
-/// Whether the state is a sane one: finite, every movable node within `reach` of its
-/// rest position, every solid's volume ratio in `[0.5, 1.5]`. Returns the reason
-/// when it is not.
-fn insane(w: &World, reach: f32, keeps_volume: bool) -> Option<String> {
+/// The first node of `w` with a non-finite position or velocity.
+fn non_finite(w: &World) -> Option<usize> {
     let n = w.nodes();
-    for (i, (p, v)) in n.positions.iter().zip(&n.velocities).enumerate() {
-        if !p.is_finite() || !v.is_finite() {
-            return Some(format!("node {i} is not finite"));
-        }
-    }
+    n.positions
+        .iter()
+        .zip(&n.velocities)
+        .position(|(p, v)| !p.is_finite() || !v.is_finite())
+}
+
+/// The largest distance of a movable node from its rest position, and the node.
+fn excursion(w: &World) -> (f32, usize) {
+    let n = w.nodes();
+    let mut out = (0.0_f32, 0);
     for (i, (p, r)) in n.positions.iter().zip(&n.rest_positions).enumerate() {
-        if n.inv_masses[i] > 0.0 && (*p - *r).length() > reach {
-            return Some(format!(
-                "node {i} is {:.3} m from its rest position (more than {reach:.3} m)",
-                (*p - *r).length()
-            ));
+        let d = (*p - *r).length();
+        if n.inv_masses[i] > 0.0 && d > out.0 {
+            out = (d, i);
         }
     }
-    for b in 0..w.bodies().len() {
-        if !keeps_volume {
-            break;
-        }
-        let r = w.volume_ratio(b);
-        if r.is_finite() && !(0.5..=1.5).contains(&r) {
-            return Some(format!("body {b} has volume ratio {r:.3}"));
+    out
+}
+
+/// The end state's check: every body's volume ratio in `[0.5, 1.5]` (where the case
+/// keeps volume; bodies with no volume skipped) and every movable node within `tolerance` of `reference`. Returns
+/// the largest distance from the reference, or why the state is not sane.
+fn end_check(
+    w: &World,
+    reference: &[Vec3],
+    tolerance: f32,
+    keeps_volume: bool,
+) -> Result<f32, String> {
+    if keeps_volume {
+        for b in 0..w.bodies().len() {
+            let r = w.volume_ratio(b);
+            // NaN for a body with no volume of its own (custom bodies).
+            if r.is_finite() && !(0.5..=1.5).contains(&r) {
+                return Err(format!("body {b} ends with volume ratio {r:.3}"));
+            }
         }
     }
-    None
+    let n = w.nodes();
+    let (mut far, mut node) = (0.0_f32, 0);
+    for (i, (p, r)) in n.positions.iter().zip(reference).enumerate() {
+        let d = (*p - *r).length();
+        if n.inv_masses[i] > 0.0 && d > far {
+            (far, node) = (d, i);
+        }
+    }
+    if far > tolerance {
+        Err(format!(
+            "node {node} ends {:.2} mm from its reference, more than {:.2} mm",
+            far * 1e3,
+            tolerance * 1e3
+        ))
+    } else {
+        Ok(far)
+    }
 }
 
 /// Runs one case (see the [module docs](self)).
 #[must_use]
 pub fn run_case(name: &'static str, model: Model) -> CaseResult {
     let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run_inner(name, model)));
-    let (outcome, detail) = match result {
-        Ok(r) => r,
-        Err(_) => (Outcome::Failed, "the step panicked".to_string()),
-    };
-    CaseResult {
+    result.unwrap_or_else(|_| CaseResult {
         name,
         model,
-        outcome,
-        detail,
-    }
+        outcome: Outcome::Failed,
+        detail: "the step panicked".to_string(),
+        record: RunRecord::default(),
+        most_substeps: 0,
+        end_distance: None,
+        tolerance: 0.0,
+    })
 }
 
-fn run_inner(name: &'static str, model: Model) -> (Outcome, String) {
-    let mut p = match plan(name, model) {
-        Ok(p) => p,
-        Err(e) if e.starts_with("the builder refused it") => return (Outcome::Contained, e),
-        Err(e) => return (Outcome::Failed, e),
+/// The case's plan with the model's settings: `method-constraint` puts the springs
+/// in the projection; every model keeps the scene's substep policy (adaptive
+/// substepping up to `max_substeps`).
+fn plan_for(name: &str, model: Model) -> Result<Plan, String> {
+    let mut p = plan(name, model)?;
+    if model == Model::MethodConstraint {
+        let s = SolverSettings {
+            spring_mode: crate::SpringMode::Constraint,
+            ..*p.world.settings()
+        };
+        p.world.set_settings(s).map_err(|e| e.to_string())?;
+    }
+    Ok(p)
+}
+
+fn run_inner(name: &'static str, model: Model) -> CaseResult {
+    let mut out = CaseResult {
+        name,
+        model,
+        outcome: Outcome::Failed,
+        detail: String::new(),
+        record: RunRecord::default(),
+        most_substeps: 0,
+        end_distance: None,
+        tolerance: 0.0,
     };
-    let rest = &p.world.nodes().rest_positions;
+    let mut p = match plan_for(name, model) {
+        Ok(p) => p,
+        Err(e) => {
+            if e.starts_with("the builder refused it") {
+                out.outcome = Outcome::Refused;
+            }
+            out.detail = e;
+            return out;
+        }
+    };
+    let rest = p.world.nodes().rest_positions.clone();
     let (lo, hi) = rest
         .iter()
         .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(a, b), x| {
             (a.min(*x), b.max(*x))
         });
     let diagonal = (hi - lo).length();
-    let frames = p.hostile_frames + p.release_frames;
-    if model != Model::Method {
-        let s = if model == Model::MethodConstraint {
-            SolverSettings {
-                spring_mode: crate::SpringMode::Constraint,
-                ..*p.world.settings()
-            }
-        } else {
-            // The conventional model steps at its fixed substep count.
-            SolverSettings {
-                max_substeps: 1,
-                ..*p.world.settings()
-            }
-        };
-        if let Err(e) = p.world.set_settings(s) {
-            return (Outcome::Failed, e.to_string());
-        }
-    }
-    let reach = 3.0 * diagonal;
-    let mut left = None;
+    let tolerance = RETURN_TOLERANCE * diagonal;
+    let mut record = RunRecord {
+        hostile_frames: p.hostile_frames,
+        ..RunRecord::default()
+    };
     let mut first_fault = None;
+    let mut most_substeps = 0;
+    // The largest excursion from rest at a frame's end: (distance, frame, node).
+    let mut widest = (0.0_f32, 0, 0);
+    let frames = p.hostile_frames + p.release_frames;
     for k in 0..frames {
         if k < p.hostile_frames {
             (p.drive)(&mut p.world, k);
@@ -522,64 +686,78 @@ fn run_inner(name: &'static str, model: Model) -> (Outcome, String) {
             (p.release)(&mut p.world);
         }
         p.world.step();
-        let nonfinite = p
-            .world
-            .positions()
-            .iter()
-            .chain(&p.world.nodes().velocities)
-            .any(|v| !v.is_finite());
-        if nonfinite {
-            return (
-                Outcome::Failed,
-                format!("a non-finite value reached the caller at frame {}", k + 1),
-            );
-        }
+        most_substeps = most_substeps.max(p.world.last_substeps());
+        record.faulted.push(!p.world.faults().is_empty());
         if first_fault.is_none() {
             if let Some(f) = p.world.faults().first() {
                 first_fault = Some(f.to_string());
             }
         }
-        if left.is_none() {
-            if let Some(why) = insane(&p.world, reach, p.keeps_volume) {
-                left = Some(format!("frame {}: {why}", k + 1));
-            }
+        if let Some(i) = non_finite(&p.world) {
+            record.not_sane = Some(format!(
+                "node {i} handed to the caller non-finite at frame {}",
+                k + 1
+            ));
+            break;
+        }
+        let (d, i) = excursion(&p.world);
+        if d > widest.0 {
+            widest = (d, k + 1, i);
         }
     }
-    let faults = p.world.fault_count();
-    let last_faults = p.world.faults().len();
-    if let Some(why) = insane(&p.world, reach, p.keeps_volume) {
-        return (
-            Outcome::Failed,
-            format!(
-                "after {frames} frames: {why}; {faults} faults contained{}",
-                first_fault
-                    .map(|f| format!(" (first: {f})"))
-                    .unwrap_or_default()
-            ),
-        );
+    let mut end = String::new();
+    if record.not_sane.is_none() {
+        let reference = match p.reference {
+            Reference::Rest => Ok(rest),
+            Reference::Undisturbed => undisturbed(name, model, frames),
+        };
+        match reference.and_then(|r| end_check(&p.world, &r, tolerance, p.keeps_volume)) {
+            Ok(d) => {
+                out.end_distance = Some(d);
+                end = format!(
+                    "; ends {:.2} mm from {} (limit {:.2} mm)",
+                    d * 1e3,
+                    match p.reference {
+                        Reference::Rest => "rest",
+                        Reference::Undisturbed => "the undisturbed run",
+                    },
+                    tolerance * 1e3
+                );
+            }
+            Err(why) => record.not_sane = Some(format!("after {frames} frames: {why}")),
+        }
     }
-    if faults > 0 {
-        return (
-            Outcome::Contained,
-            format!(
-                "{faults} faults contained over {frames} frames, {}; first: {}",
-                if last_faults == 0 {
-                    "none in the last frame"
-                } else {
-                    "still failing in the last frame (held at its last good state)"
-                },
-                first_fault.unwrap_or_default()
-            ),
-        );
-    }
-    match left {
-        None => (
-            Outcome::Held,
-            format!("{frames} frames, finite and within {reach:.3} m of rest throughout"),
+    let (outcome, why) = classify(&record);
+    let first = first_fault
+        .map(|f| format!("; first fault: {f}"))
+        .unwrap_or_default();
+    CaseResult {
+        outcome,
+        detail: format!(
+            "{why}{end}; widest {:.1} mm from rest (node {}, frame {}); at most {most_substeps} substeps a frame{first}",
+            widest.0 * 1e3,
+            widest.2,
+            widest.1
         ),
-        Some(why) => (
-            Outcome::Recovered,
-            format!("left the sane range ({why}) and came back by frame {frames}"),
-        ),
+        record,
+        most_substeps,
+        tolerance,
+        ..out
     }
+}
+
+/// The end positions of the case's scene stepped `frames` frames with no hostile
+/// input (the reference of a case that keeps a load on).
+fn undisturbed(name: &str, model: Model, frames: usize) -> Result<Vec<Vec3>, String> {
+    let mut p = plan_for(name, model)?;
+    for _ in 0..frames {
+        p.world.step();
+    }
+    if p.world.fault_count() > 0 {
+        return Err(format!(
+            "the undisturbed run had {} faults",
+            p.world.fault_count()
+        ));
+    }
+    Ok(p.world.positions().to_vec())
 }

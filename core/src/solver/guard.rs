@@ -40,6 +40,41 @@
 //! Contacts couple islands; an island that exploded can have pushed a neighbour's
 //! nodes within the same frame, and the neighbour then fails the check too and is
 //! restored with it.
+//!
+//! # Runaways that stay finite
+//! An instability need not reach the speed bound: a node ringing ever wider about
+//! its anchor at a few m/s is as wrong as one at infinity. So an island that nothing
+//! does work on is also watched for energy it makes itself. Its mechanical energy
+//!
+//! ```text
+//! E = ½ Σ m v² + Σ U_law(e) + ½ Σ k_m (e − q)² + Σ C² / 2α  −  Σ (m g + F) · x
+//! ```
+//!
+//! (kinetic; the springs' law integrated, `k1 e⁴/4` up to the knee `e*` and the
+//! linear branch past it; the Maxwell branches; the compliant constraints, tet and
+//! surface volumes, strain limits past their band and attachments, each `C²/2α`;
+//! gravity and the constant loads as potentials) is taken in `f64` when its quiet
+//! stretch begins, `E_ref`, and after every frame of it. The island fails when
+//!
+//! ```text
+//! E − E_ref > (G − 1) S + ½ Σ m v_f²,    S = max(E_ref − Φ_ref, max |Φ − Φ_ref|)
+//! ```
+//!
+//! with `Φ` the potential of gravity and the loads, `S` the energy the island has had
+//! to spend (what it held at the start, or what gravity and the loads have given it
+//! since), `G` the growth factor ([`ENERGY_GROWTH`], or what
+//! [`crate::World::set_energy_guard`] sets) and `v_f` = [`ENERGY_FLOOR_SPEED`] the
+//! speed below which motion is `f32` noise, not a runaway. A stable island with
+//! damping loses energy; undamped, symplectic Euler keeps a modified energy within a
+//! factor `(1 + θ/2) / (1 − θ/2)` of `E` (`θ = ωΔt`), which the default `G = 10`
+//! leaves room for up to `θ ≈ 1.6`; PBD's projections dissipate. A runaway multiplies
+//! its energy frame after frame and passes any `G` within a few frames.
+//!
+//! An island's quiet stretch ends, and its `E_ref` is taken anew at the next frame,
+//! whenever something may do work on it: a call that moves one of its kinematic
+//! nodes or attachment targets, changes a load on it, sets positions, settings or a
+//! plane, or moves a tool; a contact pair with another island or a tool; waking up.
+//! Islands that are driven are covered by the speed bound alone.
 
 use super::System;
 use crate::data::NodeId;
@@ -47,6 +82,14 @@ use glam::Vec3;
 
 /// The default speed bound in scene diagonals per frame (see the module docs).
 pub const SCENE_SIZES_PER_FRAME: f32 = 100.0;
+
+/// The default energy-growth factor `G` of an island nothing does work on (see the
+/// module docs).
+pub const ENERGY_GROWTH: f32 = 10.0;
+
+/// Speed (m/s) below which an island's motion is taken for rounding noise by the
+/// energy check: its energy at this speed is added to the allowance.
+pub const ENERGY_FLOOR_SPEED: f32 = 1e-3;
 
 /// What the check saw.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -61,6 +104,14 @@ pub enum FaultKind {
         speed: f32,
         /// The bound it passed (m/s).
         bound: f32,
+    },
+    /// Energy gained with nothing doing work on the island (J): what it gained since
+    /// its quiet stretch began and what it was allowed.
+    EnergyGrowth {
+        /// `E − E_ref` (J).
+        gained: f64,
+        /// The allowance `(G − 1) S + ½ Σ m v_f²` it passed (J).
+        allowed: f64,
     },
 }
 
@@ -86,6 +137,9 @@ impl std::fmt::Display for Fault {
             FaultKind::Runaway { speed, bound } => {
                 format!("a speed of {speed:.3e} m/s, above the bound of {bound:.3e} m/s")
             }
+            FaultKind::EnergyGrowth { gained, allowed } => format!(
+                "gained {gained:.3e} J with nothing doing work on it, above the allowance of {allowed:.3e} J,"
+            ),
         };
         write!(
             f,
@@ -103,6 +157,9 @@ pub struct Snapshot {
     velocities: Vec<Vec3>,
     /// Per island, its springs' Maxwell extensions (empty without a Maxwell branch).
     maxwell: Vec<Vec<f32>>,
+    /// Per island, its tets' repair flags and rotations (empty while none is under
+    /// repair, see [`crate::constraints::TetVolumes`]).
+    repair: Vec<(Vec<bool>, Vec<glam::Quat>)>,
 }
 
 impl System {
@@ -119,16 +176,31 @@ impl System {
                 m.clone_from(&isl.springs.maxwell_state);
             }
         }
+        s.repair.resize_with(self.islands.len(), Default::default);
+        for ((flags, rotations), isl) in s.repair.iter_mut().zip(&self.islands) {
+            let tv = &isl.tet_volumes;
+            if tv.repairing.iter().any(|&r| r) {
+                flags.clone_from(&tv.repairing);
+                rotations.clone_from(&tv.rotations);
+            } else {
+                flags.clear();
+            }
+        }
     }
 
     /// Check every awake island (see the module docs) after frame `frame`; restore
     /// the ones that fail from `s` and push one [`Fault`] for each onto `out`.
     /// Returns the number of islands restored.
+    ///
+    /// `energy` holds, per island, an energy-growth verdict of this frame
+    /// ([`EnergyWatch::check`]; empty for none): an island whose state is finite and
+    /// under the speed bound but that has one fails with it.
     pub fn contain(
         &mut self,
         s: &Snapshot,
         speed_bound: f32,
         frame: u64,
+        energy: &[Option<FaultKind>],
         out: &mut Vec<Fault>,
     ) -> usize {
         if s.positions.len() != self.nodes.len() {
@@ -166,6 +238,20 @@ impl System {
                     break;
                 }
             }
+            if seen.is_none() {
+                if let Some(Some(kind)) = energy.get(k) {
+                    // Name the island's fastest movable node.
+                    let fastest = range
+                        .clone()
+                        .filter(|&i| n.inv_masses[i] > 0.0)
+                        .max_by(|&a, &b| {
+                            let (va, vb) = (n.velocities[a], n.velocities[b]);
+                            va.length_squared().total_cmp(&vb.length_squared())
+                        })
+                        .unwrap_or(range.start);
+                    seen = Some((fastest, *kind));
+                }
+            }
             let Some((node, kind)) = seen else {
                 continue;
             };
@@ -199,11 +285,245 @@ impl System {
                 }
             }
         }
+        // The tets under repair are those of the frame's start (a blown-up frame may
+        // have inverted tets that the restored state does not have).
+        let tv = &mut isl.tet_volumes;
+        match s.repair.get(k) {
+            Some((flags, rotations)) if flags.len() == tv.repairing.len() => {
+                tv.repairing.copy_from_slice(flags);
+                tv.rotations.copy_from_slice(rotations);
+            }
+            _ => tv.repairing.fill(false),
+        }
         isl.dashpot.clear_warm_start();
         isl.strain_limits.lambdas.fill(0.0);
         isl.tet_volumes.lambdas.fill(0.0);
         isl.surface_volumes.lambdas.fill(0.0);
         isl.spring_constraints.limits.lambdas.fill(0.0);
         isl.still_frames = 0;
+    }
+}
+
+/// An island's mechanical energy, split as the energy check uses it (J).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct IslandEnergy {
+    /// Kinetic plus stored elastic energy (springs, Maxwell branches, compliant
+    /// constraints).
+    pub free: f64,
+    /// Potential of gravity and the constant loads, `−Σ (m g + F) · x`.
+    pub field: f64,
+    /// `½ Σ m v_f²` over the movable nodes (the noise allowance).
+    pub floor: f64,
+}
+
+/// Where an island's quiet stretch began.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct QuietRef {
+    free: f64,
+    field: f64,
+    /// Largest `|Φ − Φ_ref|` seen since.
+    field_spent: f64,
+}
+
+/// The energy check's bookkeeping (see the module docs): per island, whether
+/// something may have done work on it since the last frame, and where its quiet
+/// stretch began.
+#[derive(Clone, Debug, Default)]
+pub struct EnergyWatch {
+    /// Set by the world's calls that may do work on an island (cleared by each step).
+    pub driven: Vec<bool>,
+    refs: Vec<Option<QuietRef>>,
+    /// This frame's verdicts, one per island.
+    pub verdicts: Vec<Option<FaultKind>>,
+}
+
+impl EnergyWatch {
+    /// Mark every island driven.
+    pub fn drive_all(&mut self) {
+        self.driven.fill(true);
+    }
+
+    /// Mark island `k` driven.
+    pub fn drive(&mut self, k: usize) {
+        if let Some(d) = self.driven.get_mut(k) {
+            *d = true;
+        }
+    }
+
+    /// Before a frame: end the quiet stretch of the islands driven since the last
+    /// frame (or asleep, or with a moving kinematic node), and take `E_ref` for those
+    /// whose quiet stretch begins now.
+    pub fn before_frame(&mut self, sys: &System, gravity: Vec3) {
+        let n = sys.islands.len();
+        self.driven.resize(n, true);
+        self.refs.resize(n, None);
+        for k in 0..n {
+            let isl = &sys.islands[k];
+            if self.driven[k] || isl.asleep || sys.kinematic_moves(k) {
+                self.refs[k] = None;
+                continue;
+            }
+            if self.refs[k].is_none() {
+                let e = sys.island_energy(k, gravity);
+                self.refs[k] = Some(QuietRef {
+                    free: e.free,
+                    field: e.field,
+                    field_spent: 0.0,
+                });
+            }
+        }
+        self.driven.fill(false);
+    }
+
+    /// After a frame (before [`System::contain`]): this frame's verdict for every
+    /// island in a quiet stretch with growth factor `growth`; islands that touched
+    /// another island or a tool in the frame end their stretch instead.
+    pub fn check(&mut self, sys: &System, gravity: Vec3, growth: f64) {
+        let n = sys.islands.len();
+        self.verdicts.clear();
+        self.verdicts.resize(n, None);
+        if sys.plan.contacts {
+            for &(a, b) in &sys.pair_islands {
+                if a != b {
+                    for k in [a as usize, b as usize] {
+                        if let Some(r) = self.refs.get_mut(k) {
+                            *r = None;
+                        }
+                    }
+                }
+            }
+        }
+        for k in 0..n {
+            let Some(r) = self.refs[k].as_mut() else {
+                continue;
+            };
+            let e = sys.island_energy(k, gravity);
+            r.field_spent = r.field_spent.max((e.field - r.field).abs());
+            let gained = (e.free + e.field) - (r.free + r.field);
+            let scale = r.free.max(r.field_spent);
+            let allowed = (growth - 1.0) * scale + e.floor;
+            if gained > allowed || !gained.is_finite() {
+                self.verdicts[k] = Some(FaultKind::EnergyGrowth { gained, allowed });
+            }
+        }
+    }
+
+    /// Forget every quiet stretch (the islands were rebuilt or the check switched).
+    pub fn reset(&mut self) {
+        self.refs.clear();
+        self.driven.clear();
+        self.verdicts.clear();
+    }
+}
+
+impl System {
+    /// Whether island `k` holds a kinematic node whose target differs from where the
+    /// coming frame starts it.
+    fn kinematic_moves(&self, k: usize) -> bool {
+        let r = self.islands[k].nodes();
+        self.kinematic_nodes
+            .iter()
+            .zip(&self.kinematic_targets)
+            .any(|(&i, t)| r.contains(&(i as usize)) && *t != self.nodes.positions[i as usize])
+    }
+
+    /// Island `k`'s mechanical energy in `f64` (see the module docs) under `gravity`.
+    #[must_use]
+    pub fn island_energy(&self, k: usize, gravity: Vec3) -> IslandEnergy {
+        let isl = &self.islands[k];
+        let r = isl.nodes();
+        let n = &self.nodes;
+        let x = &n.positions[r.clone()];
+        let g = gravity.as_dvec3();
+        let vf2 = f64::from(ENERGY_FLOOR_SPEED).powi(2);
+        let mut e = IslandEnergy::default();
+        for i in r.clone() {
+            if n.inv_masses[i] <= 0.0 {
+                continue;
+            }
+            let m = f64::from(n.masses[i]);
+            let (xi, vi) = (n.positions[i].as_dvec3(), n.velocities[i].as_dvec3());
+            e.free += 0.5 * m * vi.length_squared();
+            e.field -= (m * g + n.external_forces[i].as_dvec3()).dot(xi);
+            e.floor += 0.5 * m * vf2;
+        }
+        let len = |a: u32, b: u32| (x[b as usize].as_dvec3() - x[a as usize].as_dvec3()).length();
+        let sp = &isl.springs;
+        for s in 0..sp.len() {
+            let l = len(sp.a[s], sp.b[s]);
+            let ext = l - f64::from(sp.rest_lengths[s]);
+            e.free += law_energy(ext, f64::from(sp.k1[s]), f64::from(sp.k2[s]));
+            let km = f64::from(sp.maxwell_stiffness[s]);
+            if km > 0.0 {
+                let d = ext - f64::from(sp.maxwell_state[s]);
+                e.free += 0.5 * km * d * d;
+            }
+        }
+        let sl = &isl.strain_limits;
+        for s in 0..sl.a.len() {
+            let alpha = f64::from(sl.compliances[s]);
+            if alpha <= 0.0 {
+                continue;
+            }
+            let l = len(sl.a[s], sl.b[s]);
+            let l0 = f64::from(sl.rest_lengths[s]);
+            let over = l - (1.0 + f64::from(sl.max_stretch[s])) * l0;
+            let under = (1.0 - f64::from(sl.max_compression[s])) * l0 - l;
+            let c = over.max(under).max(0.0);
+            e.free += c * c / (2.0 * alpha);
+        }
+        let tv = &isl.tet_volumes;
+        for t in 0..tv.tets.len() {
+            let alpha = f64::from(tv.compliances[t]);
+            if alpha <= 0.0 {
+                continue;
+            }
+            let [a, b, c, d] = tv.tets[t].map(|i| x[i as usize].as_dvec3());
+            let v6 = (b - a).cross(c - a).dot(d - a);
+            let cv = v6 - f64::from(tv.rest_6v[t]);
+            e.free += cv * cv / (2.0 * alpha);
+        }
+        let sv = &isl.surface_volumes;
+        for c in 0..sv.len() {
+            let alpha = f64::from(sv.compliances[c]);
+            if alpha <= 0.0 {
+                continue;
+            }
+            let cv = sv.sum_6v(c, x) - f64::from(sv.pressures[c]) * f64::from(sv.rest_6v[c]);
+            e.free += cv * cv / (2.0 * alpha);
+        }
+        let at = &self.attachments;
+        for a in 0..at.nodes.len() {
+            let i = at.nodes[a] as usize;
+            let alpha = f64::from(at.compliances[a]);
+            if !at.active[a] || alpha <= 0.0 || !r.contains(&i) {
+                continue;
+            }
+            let c = (n.positions[i].as_dvec3() - at.targets[a].as_dvec3()).length();
+            e.free += c * c / (2.0 * alpha);
+        }
+        e
+    }
+}
+
+/// The integral of the cubic-then-linear law from rest to extension `e` (J): `k1 e⁴/4`
+/// up to the knee `e* = √(k2 / 3k1)`, then `k1 e*⁴/4 + f* (|e| − e*) + k2 (|e| − e*)²/2`
+/// with `f* = k1 e*³`; `k2 e²/2` for a linear spring (`k1 = 0`), `k1 e⁴/4` for a
+/// purely cubic one (`k2 = 0`).
+#[must_use]
+pub fn law_energy(e: f64, k1: f64, k2: f64) -> f64 {
+    if k1 <= 0.0 {
+        return 0.5 * k2 * e * e;
+    }
+    if k2 <= 0.0 {
+        return 0.25 * k1 * e.powi(4);
+    }
+    let es = (k2 / (3.0 * k1)).sqrt();
+    let a = e.abs();
+    if a <= es {
+        0.25 * k1 * a.powi(4)
+    } else {
+        let d = a - es;
+        0.25 * k1 * es.powi(4) + k1 * es.powi(3) * d + 0.5 * k2 * d * d
     }
 }

@@ -290,6 +290,7 @@ pub fn partition(n: usize, el: Elements) -> Vec<Island> {
         let f = isl.first;
         isl.tet_volumes.push(
             tv.tets[t].map(|i| i - f),
+            tv.rest_shape[t],
             tv.rest_6v[t],
             tv.compliances[t],
             tv.dampings[t],

@@ -47,6 +47,7 @@
 //! constraints alone, so every variant gives the same bits for either kernel set and
 //! any thread count.
 
+pub mod bound;
 pub mod dashpot;
 pub mod guard;
 pub mod island;

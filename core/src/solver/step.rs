@@ -20,9 +20,10 @@
 //! 4. `v ← (x − x_prev) / Δt`, computed as `v_pred + (x − x̃) / Δt` for dynamic nodes
 //!    (the same in exact arithmetic, without the `f32` cancellation at small Δt).
 //!
-//! In [`SpringMode::Constraint`] step 1 computes no elastic or dashpot force (only the
-//! Maxwell branches) and instead sets each spring constraint's compliance from the
-//! substep's starting extension; step 2 has no dashpot solve; and in step 3 every sweep
+//! In [`SpringMode::Constraint`] step 1 computes no spring force at all: it relaxes the
+//! Maxwell states to the substep's starting extensions and sets each spring
+//! constraint's compliance and target from them (the law's tangent plus the Maxwell
+//! branch's backward-Euler stiffness); step 2 has no dashpot solve; and in step 3 every sweep
 //! projects each island's spring constraints first, before its strain limits (see
 //! [`crate::constraints::spring_constraint`]).
 
@@ -124,6 +125,8 @@ pub struct System {
     pub kinematic_slot: Vec<u32>,
     /// Per-component factors of the prediction (see [`viscera_simd::kernels::node_factors`]).
     pub node_factors: NodeFactors,
+    /// The energy check's bookkeeping (see [`super::guard`]).
+    pub energy: super::guard::EnergyWatch,
 }
 
 /// The expanded per-component node factors of the prediction, made for one substep
@@ -338,16 +341,20 @@ impl System {
         }
     }
 
-    /// Wake the island of world node `i`.
+    /// Wake the island of world node `i` (something from outside changed what acts
+    /// on it: its energy check's quiet stretch ends too).
     pub fn wake_node(&mut self, i: usize) {
-        self.set_island_asleep(self.island_of(i), false);
+        let k = self.island_of(i);
+        self.set_island_asleep(k, false);
+        self.energy.drive(k);
     }
 
-    /// Wake every island.
+    /// Wake every island (and end every island's quiet stretch).
     pub fn wake_all(&mut self) {
         for k in 0..self.islands.len() {
             self.set_island_asleep(k, false);
         }
+        self.energy.drive_all();
     }
 
     /// Whether every island is asleep (the step then has nothing to do).
@@ -562,9 +569,14 @@ impl System {
                     f.fill(0.0);
                 }
                 if p.springs && spring_constraints {
-                    isl.spring_constraints.update_compliances(vw.x, dt);
-                }
-                if p.maxwell {
+                    // The Maxwell branches go into the spring constraints (implicit).
+                    let sp = &mut isl.springs;
+                    if p.maxwell {
+                        crate::constraints::spring_constraint::relax_maxwell(sp, vw.x, dt);
+                    }
+                    isl.spring_constraints
+                        .update_compliances(vw.x, &sp.maxwell_state, dt);
+                } else if p.maxwell {
                     let sp = &mut isl.springs;
                     viscera_simd::maxwell_forces(
                         x,
@@ -917,9 +929,9 @@ impl System {
     /// last substep (the recorded impulses over Δt²). `out` is overwritten; it must have one entry
     /// per node.
     ///
-    /// In [`SpringMode::Constraint`] the springs' law and dashpot are constraints, so
-    /// their forces are in the recorded impulses and are not added again (the Maxwell
-    /// branches, still forces, are).
+    /// In [`SpringMode::Constraint`] the springs' law, dashpot and Maxwell branch are
+    /// constraints, so their forces are in the recorded impulses and are not added
+    /// again.
     pub fn internal_forces(&self, settings: &SolverSettings, out: &mut [Vec3]) {
         out.fill(Vec3::ZERO);
         let explicit_springs = settings.spring_mode == SpringMode::Explicit;
@@ -932,6 +944,10 @@ impl System {
                 let vf = bytemuck::cast_slice::<Vec3, f32>(&self.nodes.velocities[r]);
                 let of = bytemuck::cast_slice_mut::<Vec3, f32>(o);
                 viscera_simd::spring_forces(xf, vf, &isl.springs.params(), true, of);
+            }
+            if !explicit_springs {
+                // Constraint mode: the Maxwell branches are in the spring constraints.
+                continue;
             }
             let sp = &isl.springs;
             for s in 0..sp.len() {
