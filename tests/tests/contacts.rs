@@ -76,9 +76,10 @@ fn soft_cube_rests_on_a_plane_without_sinking_or_jitter() {
     let mut scene = SceneBuilder::new();
     scene.solid("cube", &mesh, &soft);
     scene.plane(Vec3::Z, 0.0, 0.0);
-    // Enough substeps for the 5 mm cells' explicit stability bound.
+    // Enough substeps for the 5 mm cells' explicit stability bound, with the
+    // dashpots narrowing it (docs/model.md, section 6).
     scene.settings(SolverSettings {
-        substeps: 32,
+        substeps: 48,
         ..SolverSettings::default()
     });
     let (mut world, report) = scene.build().expect("valid");

@@ -3,12 +3,19 @@
 //! are pinned equal in kernels_equal.rs and islands.rs); a golden hash of the final positions
 //! of each scene is pinned, so a change to the numbers any scene computes is seen
 //! (a deliberate change of the physics updates these constants in the same commit,
-//! saying why). The scenes at their default sizes have no island of
-//! [`viscera::PARALLEL_ISLAND`] elements, so the step runs them on one thread whatever
-//! the pool; the cholecystectomy at 6500 nodes (liver and gallbladder each past it)
-//! takes the parallel path, and the test checks that it does.
+//! saying why). The scenes at their default sizes are too small for the step's
+//! parallel passes, so they run on one thread whatever the pool; the cholecystectomy
+//! at 6500 nodes has an island of more than 8192 springs
+//! (`viscera_simd::kernels::PARALLEL_ARRAY`), past which the kernels and the implicit
+//! dashpot solve run their blocks on the pool, and the test checks that it does.
 
 use viscera::scenes::{build_scene, SceneName};
+
+/// Array length from which the kernels and the implicit dashpot solve split their
+/// passes into blocks on the rayon pool (`viscera_simd::kernels::PARALLEL_ARRAY`).
+fn viscera_simd_parallel_array() -> usize {
+    8192
+}
 
 /// FNV-1a (64-bit) over the bits of every coordinate.
 fn hash(p: &[viscera::glam::Vec3]) -> u64 {
@@ -32,11 +39,11 @@ fn run(name: SceneName, nodes: Option<usize>, frames: usize, threads: usize) -> 
     pool.install(|| {
         let mut s = build_scene(name, nodes).expect("scene");
         if nodes.is_some() {
+            let springs = s.world().islands().iter().map(|i| i.springs.len()).max();
             assert!(
-                s.world().system().parallel_islands,
-                "{}: {} nodes should take the parallel island path",
-                name.as_str(),
-                s.world().nodes().len()
+                springs >= Some(viscera_simd_parallel_array()),
+                "{}: {springs:?} springs in the largest island, too few for the parallel passes",
+                name.as_str()
             );
         }
         for _ in 0..frames {
@@ -50,24 +57,34 @@ fn run(name: SceneName, nodes: Option<usize>, frames: usize, threads: usize) -> 
 /// The pinned hashes (after the given frames of each scene's script, at the given
 /// node count or the scene's default).
 const GOLDEN: [(SceneName, Option<usize>, usize, u64); 4] = [
-    (SceneName::Cholecystectomy, None, 120, 0x2cb4_1209_75e9_3d09),
-    (SceneName::Liver, None, 60, 0x7567_3242_fea0_a5f1),
-    (SceneName::Beam, None, 60, 0x7e21_b66e_4822_c377),
-    (SceneName::Cholecystectomy, Some(6500), 30, 0),
+    (SceneName::Cholecystectomy, None, 120, 0xfd9f_80ca_9f8e_fce6),
+    (SceneName::Liver, None, 60, 0x4a28_3d45_7c6c_71c6),
+    (SceneName::Beam, None, 60, 0x90ea_f807_f9e5_8066),
+    (
+        SceneName::Cholecystectomy,
+        Some(6500),
+        30,
+        0xd9b5_ce6d_4dfd_3d7c,
+    ),
 ];
 
 #[test]
 fn scenes_are_bit_identical_across_threads_and_runs() {
+    let mut changed = Vec::new();
     for (name, nodes, frames, golden) in GOLDEN {
+        let label = match nodes {
+            Some(n) => format!("{} at {n} nodes", name.as_str()),
+            None => name.as_str().to_string(),
+        };
         let one = run(name, nodes, frames, 1);
         let two = run(name, nodes, frames, 2);
         let again = run(name, nodes, frames, 2);
-        println!(
-            "{} ({nodes:?} nodes): {one:#018x} (1 thread), {two:#018x} (2 threads)",
-            name.as_str()
-        );
-        assert_eq!(one, two, "{}: 1 vs 2 threads", name.as_str());
-        assert_eq!(two, again, "{}: repeated run", name.as_str());
-        assert_eq!(one, golden, "{}: the golden hash", name.as_str());
+        println!("{label}: {one:#018x} (1 thread), {two:#018x} (2 threads)");
+        assert_eq!(one, two, "{label}: 1 vs 2 threads");
+        assert_eq!(two, again, "{label}: repeated run");
+        if one != golden {
+            changed.push(format!("{label}: {one:#018x}, golden {golden:#018x}"));
+        }
     }
+    assert!(changed.is_empty(), "golden hashes differ: {changed:?}");
 }

@@ -64,13 +64,22 @@ fn stepping_allocates_nothing() {
     for _ in 0..130 {
         frame(&mut scene);
     }
+    let mut split = 0;
     let n = count(|| {
         for _ in 0..40 {
             frame(&mut scene);
+            if scene.world.last_substeps() > scene.world.settings().substeps {
+                split += 1;
+            }
         }
     });
     assert!(scene.world.tools()[0].grasping, "counted while grasping");
     assert_eq!(n, 0, "default scene: {n} allocations in 40 frames");
+    assert!(
+        split > 0,
+        "the counted frames include frames split by adaptive substepping"
+    );
+    println!("default scene: 0 allocations in 40 frames, {split} of them split");
 
     // The same with the other solver variants, whose Jacobi passes are planned and
     // their scratch grown in the first frame: counted over the rest phase (frames 20

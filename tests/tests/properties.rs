@@ -20,12 +20,10 @@
 //!
 //! Scenes whose explicit spring pass would be past its stability bound are softened
 //! (their spring stiffnesses scaled down) before they are stepped. The bound used is
-//! [`Bound`], not `World::stability` or `viscera_tests::sufficient_stability_ratio`:
-//! those ignore how damping narrows the bound. The ignored tests at the end reproduce
-//! what the properties found: scenes inside `World::stability`'s bounds that diverge,
-//! an implicit dashpot solve that does not conserve momentum, a sac volume constraint
-//! that loses precision away from the origin, an inverted box that stays folded, and
-//! an explicit cubic law that goes NaN at one sweep.
+//! [`Bound`], an a-priori bound over the run (the cubic slope at the strain limit),
+//! where `World::stability` reports the current state. Each property counts the cases
+//! it ran and fails unless at least 90 % of the drawn ones did ([`check`]). The tests
+//! at the end reproduce what the properties found; those still failing are ignored.
 
 use proptest::prelude::*;
 use proptest::test_runner::{RngSeed, TestRunner};
@@ -1162,6 +1160,9 @@ fn run_robust(r: &Robust) -> Result<Option<Bound>, TestCaseError> {
     let Some((mut world, m, b)) = stable_world(&build, &m, 1.0, false) else {
         return Ok(None);
     };
+    world
+        .set_energy_guard(None)
+        .map_err(|e| TestCaseError::fail(e.to_string()))?;
     let mut scratch = Vec::new();
     let (lo, hi) = world.positions().iter().fold(
         (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)),
@@ -1192,7 +1193,8 @@ fn run_robust(r: &Robust) -> Result<Option<Bound>, TestCaseError> {
         }
         world.step();
         // Fault containment restores a frame that went non-finite or ran away (and
-        // counts it): a contained fault is the failure this property looks for.
+        // counts it): a contained fault is the failure this property looks for. (The
+        // energy guard is off: see the property's doc.)
         if world.fault_count() > 0 {
             return Err(TestCaseError::fail(format!(
                 "frame {f}: fault contained ({:?}); material as stepped {m:?}, bound {b:?}",
@@ -2368,7 +2370,12 @@ fn constraint_mode_maxwell_stays_at_rest() {
 /// move at up to 0.013 m/s, about 1e4 times the f32 velocity resolution, and they
 /// keep moving for as long as it runs (4e4 times the resolution at 12 s). With explicit springs, or without the volume constraint, it stays still
 /// (at most 0.2 times the resolution). Found by property 3b, which now keeps
-/// constraint-mode springs inside the same bound as explicit ones.
+/// constraint-mode springs inside the same bound as explicit ones. Measured again
+/// with the energy guard off (12 s): 5.0e-2 m/s. It stays still (m/s) with the sac
+/// unpinned (1.3e-13), with a volume compliance 100 times softer (1.3e-13), with `b1`
+/// ten times larger (spring XPBD damping `γ = b1/(k2 Δt)` from 0.11 to 1.1: 2.7e-7) or
+/// `k2` ten times smaller (1.5e-7); it still moves at 2 sweeps (3.2e-2), at 4
+/// (1.4e-5), and with the volume projected before the springs (5.0e-2). Not fixed yet.
 #[test]
 #[ignore = "engine bug: constraint-mode springs and a sac volume jitter from rest at one sweep"]
 fn constraint_mode_sac_stays_at_rest() {

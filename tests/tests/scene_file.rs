@@ -277,20 +277,32 @@ fn gallbladder_press_plane_follows_its_path() {
     assert_eq!(scene.plane_paths.len(), 1);
     let path = &scene.plane_paths[0].1;
     // Held before 0.5 s, linear to 1.5 s, held after.
-    assert_eq!(path.offset_at(0.0), Some(-0.05));
-    assert!((path.offset_at(1.0).unwrap() - (-0.0355)).abs() < 1e-7);
-    assert_eq!(path.offset_at(2.0), Some(-0.021));
-    for _ in 0..90 {
+    assert_eq!(path.offset_at(0.0), Some(-0.03));
+    assert!((path.offset_at(1.0).unwrap() - (-0.02)).abs() < 1e-7);
+    assert_eq!(path.offset_at(2.0), Some(-0.01));
+    let settled = {
+        for _ in 0..30 {
+            scene.advance();
+        }
+        let z = scene.world.positions().iter().map(|p| p.z);
+        z.fold(f32::MIN, f32::max)
+    };
+    for _ in 30..90 {
         scene.advance();
     }
-    // At 1.5 s the press is at 21 mm: no node above it.
+    // At 1.5 s the press is at 10 mm: no node above it, and the sac (settled about
+    // 17 mm high) is pressed, as in the experiment.
     let top = scene
         .world
         .positions()
         .iter()
         .map(|p| p.z)
         .fold(f32::MIN, f32::max);
-    assert!(top < 0.021 + 2e-3, "highest node {top}");
+    assert!(top < 0.010 + 2e-3, "highest node {top}");
+    assert!(
+        settled > 0.015,
+        "it settled above the press's end: {settled} m"
+    );
 }
 
 #[test]

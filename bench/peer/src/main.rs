@@ -333,7 +333,11 @@ fn arg<T: std::str::FromStr>(args: &[String], name: &str) -> Result<Option<T>, S
 }
 
 /// A comma-separated list after `name` (or `default`); an error names a bad entry.
-fn list<T: std::str::FromStr>(args: &[String], name: &str, default: &str) -> Result<Vec<T>, String> {
+fn list<T: std::str::FromStr>(
+    args: &[String],
+    name: &str,
+    default: &str,
+) -> Result<Vec<T>, String> {
     let raw: String = arg(args, name)?.unwrap_or_else(|| default.to_string());
     raw.split(',')
         .map(|v| {

@@ -38,6 +38,12 @@ pub const REPAIR_TOLERANCE: f32 = 1e-3;
 /// the substep (so that they are not released moving).
 pub const REPAIR_REST_FRACTION: f32 = 0.1;
 
+/// Repair passes in a row with every tet under repair positive after which the
+/// repair lets go even if some tet is not yet within [`REPAIR_TOLERANCE`] of its
+/// goal: a tet whose goal its neighbours or pinned corners cannot reach would
+/// otherwise hold the island rigid for ever.
+pub const REPAIR_PATIENCE: u32 = 1000;
+
 /// Iterations of the rotation extraction per repair projection (warm-started from the
 /// tet's previous rotation).
 pub const REPAIR_ROTATION_ITERATIONS: usize = 8;
@@ -73,6 +79,9 @@ pub struct TetVolumes {
     pub repairing: Vec<bool>,
     /// The rotation last found for each tet under repair (warm start).
     pub rotations: Vec<Quat>,
+    /// Repair passes in a row in which every tet under repair was positive but not
+    /// yet all within tolerance (see [`REPAIR_PATIENCE`]).
+    pub positive_passes: u32,
 }
 
 /// Most colours before the overflow colour.
@@ -276,7 +285,7 @@ impl TetVolumes {
     /// same for every kernel and solver.
     /// `x_prev` holds the positions at the substep's start.
     pub fn repair(&mut self, x: &mut [Vec3], x_prev: &[Vec3], w: &[f32]) {
-        let (mut any, mut all_within) = (false, true);
+        let (mut any, mut all_within, mut all_positive) = (false, true, true);
         for t in 0..self.tets.len() {
             let ids = self.tets[t].map(|i| i as usize);
             let p = ids.map(|i| x[i]);
@@ -329,9 +338,16 @@ impl TetVolumes {
             any = true;
             let tol = REPAIR_TOLERANCE * size;
             all_within &= v6 > 0.0 && worst <= tol && moved <= REPAIR_REST_FRACTION * tol;
+            all_positive &= v6 > 0.0;
         }
-        if any && all_within {
+        if any && all_positive {
+            self.positive_passes += 1;
+        } else {
+            self.positive_passes = 0;
+        }
+        if any && (all_within || (all_positive && self.positive_passes > REPAIR_PATIENCE)) {
             self.repairing.fill(false);
+            self.positive_passes = 0;
         }
     }
 

@@ -73,7 +73,10 @@
 //! An island's quiet stretch ends, and its `E_ref` is taken anew at the next frame,
 //! whenever something may do work on it: a call that moves one of its kinematic
 //! nodes or attachment targets, changes a load on it, sets positions, settings or a
-//! plane, or moves a tool; a contact pair with another island or a tool; waking up.
+//! plane, or moves a tool; a contact candidate pair of the frame (with another
+//! island, a tool, or within the island); waking up;
+//! tets under repair after an inversion (their repair moves nodes onto the rest
+//! shape, work the energy above does not account for).
 //! Islands that are driven are covered by the speed bound alone.
 
 use super::System;
@@ -383,17 +386,33 @@ impl EnergyWatch {
         self.verdicts.clear();
         self.verdicts.resize(n, None);
         if sys.plan.contacts {
-            for &(a, b) in &sys.pair_islands {
-                if a != b {
-                    for k in [a as usize, b as usize] {
-                        if let Some(r) = self.refs.get_mut(k) {
-                            *r = None;
-                        }
+            // Any contact candidate ends the stretch, within an island too: a tool's
+            // spheres may share an island with the tissue they touch, and contact
+            // projection can push energy in as it resolves a penetration.
+            let (col, ct) = (&sys.colliders, &sys.contacts);
+            for k in 0..ct.len() {
+                let na = col.sphere_nodes[ct.a[k] as usize];
+                let nb = match ct.kinds[k] {
+                    crate::constraints::PairKind::SphereSphere => {
+                        col.sphere_nodes[ct.b[k] as usize]
+                    }
+                    crate::constraints::PairKind::SphereTriangle => {
+                        col.triangles[ct.b[k] as usize][0]
+                    }
+                };
+                for i in [na, nb] {
+                    if let Some(r) = self.refs.get_mut(sys.island_of(i as usize)) {
+                        *r = None;
                     }
                 }
             }
         }
         for k in 0..n {
+            // The repair of inverted tets moves nodes onto their rest shapes: work
+            // done on the island from outside its energy (it ends the stretch).
+            if sys.islands[k].tet_volumes.repairing.iter().any(|&r| r) {
+                self.refs[k] = None;
+            }
             let Some(r) = self.refs[k].as_mut() else {
                 continue;
             };
