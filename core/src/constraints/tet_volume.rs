@@ -26,6 +26,10 @@
 //! [`REPAIR_REST_FRACTION`] of that over the substep (one at a time, an early one
 //! would be bent again by its still-moving neighbours, with nothing to restore it:
 //! the cubic law has no stiffness at rest). Tets that never invert are never touched.
+//! The repair is suspended in a frame where the island has contact candidates (a tool
+//! or another body pressing it): there a tet is inverted by what presses it, and
+//! moving its corners onto the rest shape throws them through it (a grasper swept
+//! through the liver at 10 m/s turned the gallbladder beside it inside out).
 
 use super::SubstepCtx;
 use glam::{Mat3, Quat, Vec3};
@@ -80,8 +84,11 @@ pub struct TetVolumes {
     /// The rotation last found for each tet under repair (warm start).
     pub rotations: Vec<Quat>,
     /// Repair passes in a row in which every tet under repair was positive but not
-    /// yet all within tolerance (see [`REPAIR_PATIENCE`]).
+    /// yet all within tolerance (see the module constant `REPAIR_PATIENCE`).
     pub positive_passes: u32,
+    /// Whether the repair may act in the current frame: not while the island has
+    /// contact candidates (set by the step; see the module docs).
+    pub repair_suspended: bool,
 }
 
 /// Most colours before the overflow colour.
@@ -285,6 +292,9 @@ impl TetVolumes {
     /// same for every kernel and solver.
     /// `x_prev` holds the positions at the substep's start.
     pub fn repair(&mut self, x: &mut [Vec3], x_prev: &[Vec3], w: &[f32]) {
+        if self.repair_suspended {
+            return;
+        }
         let (mut any, mut all_within, mut all_positive) = (false, true, true);
         for t in 0..self.tets.len() {
             let ids = self.tets[t].map(|i| i as usize);

@@ -492,6 +492,24 @@ impl System {
             self.contacts.prepare(&self.colliders, self.nodes.len());
             self.collision_seconds += t0.elapsed().as_secs_f64();
         }
+        // The tet repair is suspended in islands with contact candidates this frame.
+        for isl in &mut self.islands {
+            isl.tet_volumes.repair_suspended = false;
+        }
+        if plan.contacts {
+            let (col, ct) = (&self.colliders, &self.contacts);
+            for k in 0..ct.len() {
+                let na = col.sphere_nodes[ct.a[k] as usize];
+                let nb = match ct.kinds[k] {
+                    PairKind::SphereSphere => col.sphere_nodes[ct.b[k] as usize],
+                    PairKind::SphereTriangle => col.triangles[ct.b[k] as usize][0],
+                };
+                for i in [na, nb] {
+                    let isl = self.island_of(i as usize);
+                    self.islands[isl].tet_volumes.repair_suspended = true;
+                }
+            }
+        }
         let g = settings.gravity.to_array();
         // In constraint mode the springs (law and dashpot) are projected, not forces.
         let spring_constraints = settings.spring_mode == SpringMode::Constraint;
