@@ -385,26 +385,12 @@ impl EnergyWatch {
         let n = sys.islands.len();
         self.verdicts.clear();
         self.verdicts.resize(n, None);
-        if sys.plan.contacts {
-            // Any contact candidate ends the stretch, within an island too: a tool's
-            // spheres may share an island with the tissue they touch, and contact
-            // projection can push energy in as it resolves a penetration.
-            let (col, ct) = (&sys.colliders, &sys.contacts);
-            for k in 0..ct.len() {
-                let na = col.sphere_nodes[ct.a[k] as usize];
-                let nb = match ct.kinds[k] {
-                    crate::constraints::PairKind::SphereSphere => {
-                        col.sphere_nodes[ct.b[k] as usize]
-                    }
-                    crate::constraints::PairKind::SphereTriangle => {
-                        col.triangles[ct.b[k] as usize][0]
-                    }
-                };
-                for i in [na, nb] {
-                    if let Some(r) = self.refs.get_mut(sys.island_of(i as usize)) {
-                        *r = None;
-                    }
-                }
+        // Any contact candidate ends the stretch, within an island too: a tool's
+        // spheres may share an island with the tissue they touch, and contact
+        // projection can push energy in as it resolves a penetration.
+        for (r, &c) in self.refs.iter_mut().zip(&sys.in_contact) {
+            if c {
+                *r = None;
             }
         }
         for k in 0..n {

@@ -127,6 +127,8 @@ pub struct System {
     pub node_factors: NodeFactors,
     /// The energy check's bookkeeping (see [`super::guard`]).
     pub energy: super::guard::EnergyWatch,
+    /// Per island, whether it had contact candidates in the last frame stepped.
+    pub in_contact: Vec<bool>,
 }
 
 /// The expanded per-component node factors of the prediction, made for one substep
@@ -492,10 +494,10 @@ impl System {
             self.contacts.prepare(&self.colliders, self.nodes.len());
             self.collision_seconds += t0.elapsed().as_secs_f64();
         }
-        // The tet repair is suspended in islands with contact candidates this frame.
-        for isl in &mut self.islands {
-            isl.tet_volumes.repair_suspended = false;
-        }
+        // Which islands have contact candidates this frame (the tet repair is
+        // suspended there, and the energy check ends their quiet stretch).
+        self.in_contact.clear();
+        self.in_contact.resize(self.islands.len(), false);
         if plan.contacts {
             let (col, ct) = (&self.colliders, &self.contacts);
             for k in 0..ct.len() {
@@ -505,10 +507,13 @@ impl System {
                     PairKind::SphereTriangle => col.triangles[ct.b[k] as usize][0],
                 };
                 for i in [na, nb] {
-                    let isl = self.island_of(i as usize);
-                    self.islands[isl].tet_volumes.repair_suspended = true;
+                    let k = self.island_of(i as usize);
+                    self.in_contact[k] = true;
                 }
             }
+        }
+        for (isl, &c) in self.islands.iter_mut().zip(&self.in_contact) {
+            isl.tet_volumes.repair_suspended = c;
         }
         let g = settings.gravity.to_array();
         // In constraint mode the springs (law and dashpot) are projected, not forces.
