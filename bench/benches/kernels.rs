@@ -338,6 +338,7 @@ impl Tets {
             w: [&self.w[0], &self.w[1], &self.w[2], &self.w[3]],
             colours: &self.colours,
             serial_from: self.serial_from,
+            backward: false,
         }
     }
 }

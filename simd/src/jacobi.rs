@@ -608,6 +608,7 @@ fn jacobi_strain_impl<L: Lanes, const BI: bool>(
         wb,
         colours: set.colours,
         serial_from: set.serial_from,
+        backward: false,
     };
     run_pass(
         st,
@@ -831,6 +832,7 @@ mod tests {
                 beta: &self.beta,
                 colours: &self.col.colours,
                 serial_from: self.col.serial_from,
+                backward: false,
             }
         }
     }

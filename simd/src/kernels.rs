@@ -686,6 +686,12 @@ pub struct StrainSet<'a> {
     pub colours: &'a [u32],
     /// First colour whose constraints may share nodes (projected one at a time).
     pub serial_from: usize,
+    /// Sweep the colours last to first, and the overflow colour's constraints last to
+    /// first: the reverse of the forward sweep. A forward sweep followed by a backward
+    /// one is a symmetric Gauss–Seidel sweep (the core crate's
+    /// `constraints::spring_constraint` says why the springs need one). Constraints
+    /// within a colour share no node, so their order there does not change a bit.
+    pub backward: bool,
 }
 
 /// A block of up to eight projected strain limits (see [`TetOut`]); `active` is 0
@@ -999,8 +1005,14 @@ fn project_strain_limits_impl<L: Lanes, const BI: bool>(
         ..StrainOut::default()
     };
     let reference = sl.reference;
-    for (ci, c) in set.colours.windows(2).enumerate() {
-        let (lo, hi) = (c[0] as usize, c[1] as usize);
+    let colours = set.colours.len().saturating_sub(1);
+    for step in 0..colours {
+        let ci = if set.backward {
+            colours - 1 - step
+        } else {
+            step
+        };
+        let (lo, hi) = (set.colours[ci] as usize, set.colours[ci + 1] as usize);
         if !colour_taken(ci, hi - lo, set.serial_from, min) {
             continue;
         }
@@ -1012,7 +1024,8 @@ fn project_strain_limits_impl<L: Lanes, const BI: bool>(
         if ci >= set.serial_from {
             // The overflow colour may share nodes: one constraint at a time, the bound
             // kept up to date after each.
-            for start in lo..hi {
+            for j in 0..hi - lo {
+                let start = if set.backward { hi - 1 - j } else { lo + j };
                 let bound = 2.0 * moved2.sqrt() + sl.eps;
                 if !sl.record && sl.slack[start] > bound {
                     continue;

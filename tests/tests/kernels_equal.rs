@@ -108,7 +108,7 @@ proptest! {
         let wb: Vec<f32> = b.iter().map(|&j| w[j as usize]).collect();
         let set = k::StrainSet { a: &a, b: &b, wa: &wa, wb: &wb, rest: &rest, max_stretch: &smax,
                                  max_compression: &smin, alpha: &alpha, beta: &beta,
-                                 colours: &col.colours, serial_from: col.serial_from };
+                                 colours: &col.colours, serial_from: col.serial_from, backward: false };
         // Three sweeps as in a substep: the first records the blocks' slacks, the
         // others skip by them (or, with `skip` off, record again and skip nothing).
         let run = |simd: bool, skip: bool| {
@@ -133,6 +133,22 @@ proptest! {
         prop_assert_eq!(&reference, &run(true, false));
         prop_assert_eq!(&reference, &run(false, true));
         prop_assert_eq!(&reference, &run(true, true));
+
+        // The spring constraints' symmetric sweep: the bilateral distance projection
+        // forward then backward, scalar and eight-lane twins bit for bit.
+        let symmetric = |simd: bool| {
+            let (mut xx, mut imp, mut lam) = (x.clone(), vec![0.0f32; if record { 48 } else { 0 }], vec![0.0f32; m]);
+            let mut slack = vec![0.0f32; m];
+            for backward in [false, true] {
+                let set = k::StrainSet { backward, ..set };
+                let mut sl = k::Slack { reference: &[], slack: &mut slack, record: true, moved: 0.0, eps: 1e-7 };
+                let mut st = k::ProjectState { x: &mut xx, x_prev: &xp, w: &w, imp: &mut imp };
+                if simd { k::kernels::project_distances_x8(&mut st, &set, &mut lam, &cst, &mut Vec::new(), &mut sl) }
+                else { k::kernels::project_distances(&mut st, &set, &mut lam, &cst, &mut Vec::new(), &mut sl) }
+            }
+            (bits(&xx), bits(&imp), bits(&lam))
+        };
+        prop_assert_eq!(symmetric(false), symmetric(true));
     }
 
     #[test]

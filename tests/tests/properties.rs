@@ -2361,23 +2361,20 @@ fn constraint_mode_maxwell_stays_at_rest() {
     );
 }
 
-/// **Engine bug: stiff spring constraints and a sac volume constraint jitter from
-/// rest at one sweep.** A 162-node icosphere sac (radius 25 mm, 1291 kg/m³, 2.4 mm
-/// wall) with linear springs `k2 = 672 N/m` (the calibrated liver's) in constraint
-/// mode, `b1 = 0.24`, `b0 = 0.00095`, global volume compliance 6.2e-7 1/Pa with
-/// constraint damping 1, its lowest fifth pinned; 6 substeps of 3.4 ms and one sweep,
-/// no gravity or loads, built at rest. It does not stay at rest: within 2 s its nodes
-/// move at up to 0.013 m/s, about 1e4 times the f32 velocity resolution, and they
-/// keep moving for as long as it runs (4e4 times the resolution at 12 s). With explicit springs, or without the volume constraint, it stays still
-/// (at most 0.2 times the resolution). Found by property 3b, which now keeps
-/// constraint-mode springs inside the same bound as explicit ones. Measured again
-/// with the energy guard off (12 s): 5.0e-2 m/s. It stays still (m/s) with the sac
-/// unpinned (1.3e-13), with a volume compliance 100 times softer (1.3e-13), with `b1`
-/// ten times larger (spring XPBD damping `γ = b1/(k2 Δt)` from 0.11 to 1.1: 2.7e-7) or
-/// `k2` ten times smaller (1.5e-7); it still moves at 2 sweeps (3.2e-2), at 4
-/// (1.4e-5), and with the volume projected before the springs (5.0e-2). Not fixed yet.
+/// **Fixed (STABILITY.md finding 8): stiff spring constraints jittered from rest at
+/// one sweep.** A 162-node icosphere sac (radius 25 mm, 1291 kg/m³, 2.4 mm wall) with
+/// linear springs `k2 = 672 N/m` (the calibrated liver's) in constraint mode,
+/// `b1 = 0.24`, `b0 = 0.00095`, global volume compliance 6.2e-7 1/Pa with constraint
+/// damping 1, its lowest fifth pinned; 6 substeps of 3.4 ms and one sweep, no gravity
+/// or loads, built at rest. With one forward Gauss–Seidel sweep over the springs its
+/// nodes grew from the f32 noise to 0.013 m/s within 2 s (0.05 m/s in 12 s with the
+/// energy guard off) and kept moving; the volume was only what seeded it (the springs
+/// alone, kicked by 2 µm, grew the same way, at 1, 2 and 4 forward sweeps). The cause
+/// is the one-sided sweep: its iteration matrix has complex eigenvalues near 1, which
+/// the velocity update `v = (x − x_prev)/Δt` amplifies (docs/model.md, "Why the
+/// springs' sweeps are symmetric"). With the springs' sweeps made symmetric the sac
+/// stays within 16 times the f32 velocity resolution.
 #[test]
-#[ignore = "engine bug: constraint-mode springs and a sac volume jitter from rest at one sweep"]
 fn constraint_mode_sac_stays_at_rest() {
     let m = Material {
         density: 1_290.626_6,
@@ -2410,11 +2407,91 @@ fn constraint_mode_sac_stays_at_rest() {
         subdivisions: 2,
     };
     let (mut world, _) = body_builder(&shape, &m, s, true).build().expect("valid");
+    world.set_energy_guard(None).expect("off");
+    let u = world
+        .positions()
+        .iter()
+        .map(|p| p.abs().max_element())
+        .fold(0.0f32, f32::max)
+        * f32::EPSILON;
+    let limit = 16.0 * u / s.substep_dt();
     let mut speed = 0.0f32;
-    for _ in 0..120 {
+    for _ in 0..600 {
         world.step();
         let v = world.nodes().velocities.iter().map(|v| v.length());
         speed = speed.max(v.fold(0.0, f32::max));
     }
-    assert!(speed < 1e-4, "at rest, no load: nodes reach {speed} m/s");
+    println!("12 s at rest: nodes reach {speed:.2e} m/s, limit {limit:.2e}");
+    assert!(
+        speed <= limit,
+        "at rest, no load: nodes reach {speed} m/s, more than {limit}"
+    );
+}
+
+/// The ordinary box of the stress matrix (6 × 4 × 4 cm, pinned at `x = 0`, 0.02 N down
+/// on the far corner for 2 s, released 1 s) with the soft-tissue material less its
+/// strain limits, at `substeps` a frame: its end positions.
+fn volume_box_end(substeps: u32) -> Vec<Vec3> {
+    let mesh = box_tets(Vec3::ZERO, Vec3::new(0.06, 0.04, 0.04), [6, 4, 4]);
+    let pinned: Vec<u32> = (0..mesh.positions.len() as u32)
+        .filter(|&i| mesh.positions[i as usize].x < 1e-4)
+        .collect();
+    let far = (0..mesh.positions.len() as u32)
+        .max_by(|&i, &j| {
+            let (p, q) = (mesh.positions[i as usize], mesh.positions[j as usize]);
+            (p.x + p.y + p.z).total_cmp(&(q.x + q.y + q.z))
+        })
+        .expect("nodes");
+    let m = Material {
+        strain_limit: None,
+        ..Material::soft_tissue()
+    };
+    let mut scene = SceneBuilder::new();
+    let body = scene.solid("box", &mesh, &m);
+    scene.pin(body, &pinned);
+    scene.settings(SolverSettings {
+        gravity: Vec3::ZERO,
+        substeps,
+        ..SolverSettings::default()
+    });
+    let (mut w, _) = scene.build().expect("valid");
+    for k in 0..180 {
+        let f = if k < 120 {
+            Vec3::new(0.0, 0.0, -0.02)
+        } else {
+            Vec3::ZERO
+        };
+        w.set_external_force(viscera::NodeId(far), f).expect("node");
+        w.step();
+    }
+    assert_eq!(w.fault_count(), 0);
+    w.positions().to_vec()
+}
+
+/// **Finding 9: compliant tet volumes stop converging in substeps past about 128 a
+/// frame.** The stress matrix's ordinary box with tet volumes at the soft-tissue
+/// compliance (no strain limits): its end state moves 0.6 mm from 64 to 128 substeps
+/// a frame, then drifts: 19.5 mm from rest at 256, 25.1 at 512, 46.9 at 1024 (the
+/// springs alone: 49.5). Each substep's volume correction scales with `Δt²/α`; at
+/// 1024 substeps it is about `1e-14` m, far below the f32 spacing of the positions
+/// (`4e-9` m at 5 cm), so it is rounded away and the volumes stop acting. The springs
+/// alone converge (0.03 mm from 128 to 1024). Moved 1 m from the origin (spacing
+/// `1.2e-7` m), the same box faults in 49 to 103 of its 180 frames at 128 to 1024
+/// substeps. Not fixed: it needs the substep's displacement kept apart from the
+/// positions (or wider positions).
+#[test]
+#[ignore = "engine limit: compliant volume corrections fall below f32 resolution at fine substeps"]
+fn compliant_volumes_converge_in_substeps() {
+    let a = volume_box_end(128);
+    let b = volume_box_end(1024);
+    let d = a
+        .iter()
+        .zip(&b)
+        .map(|(p, q)| (*p - *q).length())
+        .fold(0.0f32, f32::max);
+    assert!(
+        d < 1e-3,
+        "128 and 1024 substeps end {:.2} mm apart",
+        d * 1e3
+    );
 }

@@ -3,9 +3,13 @@
 //! outcome consistent with those rules and with what the run recorded, the three
 //! models under one substep policy, and the outcomes `STABILITY.md` quotes.
 
+use glam::Vec3;
 use viscera::experiments::stress::{
-    classify, run_case, CaseResult, Model, Outcome, RunRecord, CASES, RETURN_TOLERANCE,
+    classify, reference_spread, run_case, CaseResult, Model, Outcome, RunRecord, CASES,
+    REFERENCE_SUBSTEP, RETURN_TOLERANCE,
 };
+use viscera::geometry::procedural::box_tets;
+use viscera::{Material, NodeId, SceneBuilder, SolverSettings};
 
 /// A record of `n` frames, `hostile` of them hostile, faulted at the given frames
 /// (1-based), with a sane end state.
@@ -177,4 +181,81 @@ fn the_mass_spring_model_cannot_undo_an_inversion() {
         assert_eq!(r.outcome, Outcome::Failed, "{}", r.detail);
         assert!(r.detail.contains("volume ratio -"), "{}", r.detail);
     }
+}
+
+#[test]
+fn the_converged_reference_is_converged() {
+    // The box cases are judged against the same case stepped at REFERENCE_SUBSTEP;
+    // halving that substep again must move the end state by well under the
+    // tolerance, or the reference would not be one.
+    let r = run_case("ordinary", Model::Method);
+    for model in [Model::Method, Model::MethodConstraint, Model::Msd] {
+        let d = reference_spread("ordinary", model, REFERENCE_SUBSTEP).expect("no fault");
+        println!(
+            "{}: the reference moves {:.3} mm from 64 to 128 substeps (tolerance {:.3} mm)",
+            model.name(),
+            d * 1e3,
+            r.tolerance * 1e3
+        );
+        assert!(d < 0.6 * r.tolerance, "{}: {d}", model.name());
+    }
+}
+
+/// The ordinary box of the cases (6 × 4 × 4 cm, pinned at `x = 0`, 0.02 N down on the
+/// far corner for 2 s, then released), its largest node distance from rest 1 s after
+/// the release.
+fn released_box_distance(material: Material) -> f32 {
+    let mesh = box_tets(Vec3::ZERO, Vec3::new(0.06, 0.04, 0.04), [6, 4, 4]);
+    let pinned: Vec<u32> = (0..mesh.positions.len() as u32)
+        .filter(|&i| mesh.positions[i as usize].x < 1e-4)
+        .collect();
+    let far = (0..mesh.positions.len() as u32)
+        .max_by(|&i, &j| {
+            let (p, q) = (mesh.positions[i as usize], mesh.positions[j as usize]);
+            (p.x + p.y + p.z).total_cmp(&(q.x + q.y + q.z))
+        })
+        .expect("nodes");
+    let mut scene = SceneBuilder::new();
+    let body = scene.solid("box", &mesh, &material);
+    scene.pin(body, &pinned);
+    scene.settings(SolverSettings {
+        gravity: Vec3::ZERO,
+        ..SolverSettings::default()
+    });
+    let (mut w, _) = scene.build().expect("valid");
+    for k in 0..180 {
+        let f = if k < 120 {
+            Vec3::new(0.0, 0.0, -0.02)
+        } else {
+            Vec3::ZERO
+        };
+        w.set_external_force(NodeId(far), f).expect("node");
+        w.step();
+    }
+    let rest = &w.nodes().rest_positions;
+    w.positions()
+        .iter()
+        .zip(rest)
+        .map(|(p, r)| (*p - *r).length())
+        .fold(0.0, f32::max)
+}
+
+#[test]
+fn the_cubic_box_creeps_back_where_the_linear_one_returns() {
+    // Why the box cases are judged against a converged run and not against rest: the
+    // paper's cubic law has no stiffness at rest, so the released box creeps back
+    // over tens of seconds, while the same box with linear springs (k1 = 0) is back
+    // within the 2 % rule a second after release.
+    let r = run_case("ordinary", Model::Method);
+    let soft = Material::soft_tissue();
+    let cubic = released_box_distance(soft);
+    let linear = released_box_distance(Material { k1: 0.0, ..soft });
+    println!(
+        "1 s after release: cubic {:.2} mm, linear {:.4} mm from rest (2 % rule: {:.2} mm)",
+        cubic * 1e3,
+        linear * 1e3,
+        r.tolerance * 1e3
+    );
+    assert!(linear < r.tolerance, "{linear}");
+    assert!(cubic > 5.0 * r.tolerance, "{cubic}");
 }

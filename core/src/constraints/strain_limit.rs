@@ -169,7 +169,7 @@ impl StrainLimits {
         first: bool,
     ) {
         self.sweep(
-            x, x_prev, w, ctx, imp, kernels, solver, reference, first, false,
+            x, x_prev, w, ctx, imp, kernels, solver, reference, first, false, false,
         );
     }
 
@@ -178,6 +178,8 @@ impl StrainLimits {
     /// the multiplier is free of sign; see
     /// [`viscera_simd::kernels::project_distances`]). Nothing is skipped. This is how
     /// the spring constraints of [`crate::SpringMode::Constraint`] are projected.
+    /// `backward` takes the Gauss–Seidel colours last to first
+    /// ([`viscera_simd::StrainSet::backward`]; a Jacobi pass has no order).
     #[allow(clippy::too_many_arguments)]
     pub fn project_bilateral(
         &mut self,
@@ -188,8 +190,21 @@ impl StrainLimits {
         imp: &mut [Vec3],
         kernels: crate::Kernels,
         solver: crate::Solver,
+        backward: bool,
     ) {
-        self.sweep(x, x_prev, w, ctx, imp, kernels, solver, &[], true, true);
+        self.sweep(
+            x,
+            x_prev,
+            w,
+            ctx,
+            imp,
+            kernels,
+            solver,
+            &[],
+            true,
+            true,
+            backward,
+        );
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -205,6 +220,7 @@ impl StrainLimits {
         reference: &[Vec3],
         first: bool,
         bilateral: bool,
+        backward: bool,
     ) {
         if self.end_w[0].len() != self.len() {
             self.copy_masses(w);
@@ -223,6 +239,7 @@ impl StrainLimits {
             beta: &self.dampings,
             colours: if coloured { &self.colours } else { &whole },
             serial_from: if coloured { self.serial_from } else { 0 },
+            backward,
         };
         // A Jacobi sweep has no Gauss–Seidel blocks to record or skip.
         let use_slack = !reference.is_empty() && solver != crate::Solver::Jacobi;
@@ -268,54 +285,81 @@ impl StrainLimits {
         use crate::{Kernels, Solver};
         use viscera_simd::kernels as kn;
         let (lam, scratch) = (&mut self.lambdas, &mut self.scratch);
-        match (solver, kernels, bilateral) {
-            (Solver::GaussSeidel, Kernels::Scalar, true) => {
-                kn::project_distances(&mut st, &set, lam, &k, scratch, &mut sl);
+        // Hybrid: the Gauss–Seidel colours, then the Jacobi pass over the rest; a
+        // backward sweep takes them in the opposite order, so that a forward sweep and
+        // a backward one make a palindrome (a symmetric sweep).
+        let parts = if backward {
+            [false, true]
+        } else {
+            [true, false]
+        };
+        for gauss_seidel in parts {
+            if gauss_seidel {
+                match (solver, kernels, bilateral) {
+                    (Solver::GaussSeidel, Kernels::Scalar, true) => {
+                        kn::project_distances(&mut st, &set, lam, &k, scratch, &mut sl);
+                    }
+                    (Solver::GaussSeidel, Kernels::Simd, true) => {
+                        kn::project_distances_x8(&mut st, &set, lam, &k, scratch, &mut sl);
+                    }
+                    (Solver::GaussSeidel, Kernels::Scalar, false) => {
+                        kn::project_strain_limits(&mut st, &set, lam, &k, scratch, &mut sl);
+                    }
+                    (Solver::GaussSeidel, Kernels::Simd, false) => {
+                        kn::project_strain_limits_x8(&mut st, &set, lam, &k, scratch, &mut sl);
+                    }
+                    (Solver::Jacobi, ..) => {}
+                    (Solver::Hybrid, Kernels::Scalar, true) => {
+                        let min = crate::HYBRID_MIN_COLOUR;
+                        kn::project_distances_colours(
+                            &mut st, &set, lam, &k, scratch, &mut sl, min,
+                        );
+                    }
+                    (Solver::Hybrid, Kernels::Simd, true) => {
+                        let min = crate::HYBRID_MIN_COLOUR;
+                        kn::project_distances_colours_x8(
+                            &mut st, &set, lam, &k, scratch, &mut sl, min,
+                        );
+                    }
+                    (Solver::Hybrid, Kernels::Scalar, false) => {
+                        let min = crate::HYBRID_MIN_COLOUR;
+                        kn::project_strain_limits_colours(
+                            &mut st, &set, lam, &k, scratch, &mut sl, min,
+                        );
+                    }
+                    (Solver::Hybrid, Kernels::Simd, false) => {
+                        let min = crate::HYBRID_MIN_COLOUR;
+                        kn::project_strain_limits_colours_x8(
+                            &mut st, &set, lam, &k, scratch, &mut sl, min,
+                        );
+                    }
+                }
+            } else if solver != Solver::GaussSeidel {
+                let jp = &mut self.jacobi;
+                if !jp.is_for(solver) {
+                    let (colours, serial_from) = (set.colours, set.serial_from);
+                    let ranges = super::jacobi_ranges(solver, colours, serial_from, self.a.len());
+                    jp.plan =
+                        viscera_simd::JacobiPlan::edges(w.len(), &self.a, &self.b, w, &ranges);
+                    jp.made_for = Some(solver);
+                }
+                let (plan, js) = (&jp.plan, &mut jp.scratch);
+                use viscera_simd::jacobi as jc;
+                match (kernels, bilateral) {
+                    (Kernels::Scalar, true) => {
+                        jc::jacobi_distances(&mut st, &set, lam, &k, plan, js)
+                    }
+                    (Kernels::Simd, true) => {
+                        jc::jacobi_distances_x8(&mut st, &set, lam, &k, plan, js)
+                    }
+                    (Kernels::Scalar, false) => {
+                        jc::jacobi_strain_limits(&mut st, &set, lam, &k, plan, js)
+                    }
+                    (Kernels::Simd, false) => {
+                        jc::jacobi_strain_limits_x8(&mut st, &set, lam, &k, plan, js)
+                    }
+                }
             }
-            (Solver::GaussSeidel, Kernels::Simd, true) => {
-                kn::project_distances_x8(&mut st, &set, lam, &k, scratch, &mut sl);
-            }
-            (Solver::GaussSeidel, Kernels::Scalar, false) => {
-                kn::project_strain_limits(&mut st, &set, lam, &k, scratch, &mut sl);
-            }
-            (Solver::GaussSeidel, Kernels::Simd, false) => {
-                kn::project_strain_limits_x8(&mut st, &set, lam, &k, scratch, &mut sl);
-            }
-            (Solver::Jacobi, ..) => {}
-            (Solver::Hybrid, Kernels::Scalar, true) => {
-                let min = crate::HYBRID_MIN_COLOUR;
-                kn::project_distances_colours(&mut st, &set, lam, &k, scratch, &mut sl, min);
-            }
-            (Solver::Hybrid, Kernels::Simd, true) => {
-                let min = crate::HYBRID_MIN_COLOUR;
-                kn::project_distances_colours_x8(&mut st, &set, lam, &k, scratch, &mut sl, min);
-            }
-            (Solver::Hybrid, Kernels::Scalar, false) => {
-                let min = crate::HYBRID_MIN_COLOUR;
-                kn::project_strain_limits_colours(&mut st, &set, lam, &k, scratch, &mut sl, min);
-            }
-            (Solver::Hybrid, Kernels::Simd, false) => {
-                let min = crate::HYBRID_MIN_COLOUR;
-                kn::project_strain_limits_colours_x8(&mut st, &set, lam, &k, scratch, &mut sl, min);
-            }
-        }
-        if solver == Solver::GaussSeidel {
-            return;
-        }
-        let jp = &mut self.jacobi;
-        if !jp.is_for(solver) {
-            let (colours, serial_from) = (set.colours, set.serial_from);
-            let ranges = super::jacobi_ranges(solver, colours, serial_from, self.a.len());
-            jp.plan = viscera_simd::JacobiPlan::edges(w.len(), &self.a, &self.b, w, &ranges);
-            jp.made_for = Some(solver);
-        }
-        let (plan, js) = (&jp.plan, &mut jp.scratch);
-        use viscera_simd::jacobi as jc;
-        match (kernels, bilateral) {
-            (Kernels::Scalar, true) => jc::jacobi_distances(&mut st, &set, lam, &k, plan, js),
-            (Kernels::Simd, true) => jc::jacobi_distances_x8(&mut st, &set, lam, &k, plan, js),
-            (Kernels::Scalar, false) => jc::jacobi_strain_limits(&mut st, &set, lam, &k, plan, js),
-            (Kernels::Simd, false) => jc::jacobi_strain_limits_x8(&mut st, &set, lam, &k, plan, js),
         }
     }
 

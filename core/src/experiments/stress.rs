@@ -292,8 +292,14 @@ struct Plan {
 /// What a case's end state must return to.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Reference {
-    /// The rest positions: the case removes its load.
+    /// The rest positions: the case removes its load and the body is back at rest
+    /// (an inversion undone, a load rolled back, a body of one tet).
     Rest,
+    /// The same case (same model, material, load history and frames) stepped at
+    /// [`REFERENCE_SUBSTEP`]: where the box's physics has gone by the end, since the
+    /// paper's cubic law has no stiffness at rest and a released box creeps back to
+    /// rest over tens of seconds (see the module docs).
+    Converged,
     /// The same model's scene stepped as many frames with no hostile input: the case
     /// keeps a load (gravity) on.
     Undisturbed,
@@ -342,7 +348,9 @@ fn box_plan(
         ..settings
     });
     edit(&mut scene, body, &mesh);
-    Ok(pulled(built(&scene)?, far, hostile_frames, 60))
+    let mut p = pulled(built(&scene)?, far, hostile_frames, 60);
+    p.reference = Reference::Converged;
+    Ok(p)
 }
 
 fn plan(name: &str, model: Model) -> Result<Plan, String> {
@@ -423,6 +431,9 @@ fn plan(name: &str, model: Model) -> Result<Plan, String> {
             let (_, _, far) = box_mesh();
             let mut p = box_plan(model, soft, default, |_, _, _| {}, 10)?;
             p.release_frames = 120;
+            // Rolled back under the load (no model can step 1e9 N on one node), the
+            // box has never moved: it must be at rest.
+            p.reference = Reference::Rest;
             p.drive = Box::new(move |w, _| {
                 let _ = w.set_external_force(NodeId(far), Vec3::new(0.0, 0.0, 1e9));
             });
@@ -438,6 +449,9 @@ fn plan(name: &str, model: Model) -> Result<Plan, String> {
                 .collect();
             p.world.set_positions(&pushed).map_err(|e| e.to_string())?;
             p.release_frames = 180;
+            // Undone, the inversion leaves the body at rest (its repair puts every
+            // tet back on its rest shape).
+            p.reference = Reference::Rest;
             Ok(p)
         }
         "all_pinned" => {
@@ -710,6 +724,7 @@ fn run_inner(name: &'static str, model: Model) -> CaseResult {
         let reference = match p.reference {
             Reference::Rest => Ok(rest),
             Reference::Undisturbed => undisturbed(name, model, frames),
+            Reference::Converged => converged(name, model, frames),
         };
         match reference.and_then(|r| end_check(&p.world, &r, tolerance, p.keeps_volume)) {
             Ok(d) => {
@@ -720,6 +735,7 @@ fn run_inner(name: &'static str, model: Model) -> CaseResult {
                     match p.reference {
                         Reference::Rest => "rest",
                         Reference::Undisturbed => "the undisturbed run",
+                        Reference::Converged => "the converged run",
                     },
                     tolerance * 1e3
                 );
@@ -760,4 +776,69 @@ fn undisturbed(name: &str, model: Model, frames: usize) -> Result<Vec<Vec3>, Str
         ));
     }
     Ok(p.world.positions().to_vec())
+}
+
+/// The substep of the converged reference runs, 1/3840 s (64 substeps of a 1/60 s
+/// frame, 8 times the default's): the ordinary box's end state moves by at most 0.6 of
+/// the 2 % tolerance from there to twice as many substeps (`tests/tests/stress.rs`,
+/// `the_converged_reference_is_converged`). Finer is not better in f32: past about 128
+/// substeps a frame the compliant tet volumes' corrections fall below the positions'
+/// resolution and the run drifts away (STABILITY.md, finding 9).
+pub const REFERENCE_SUBSTEP: f32 = 1.0 / 3840.0;
+
+/// The end positions of the case's plan stepped with the same load history at
+/// `substep` (or finer), the same model, material and sweeps: the reference of a box
+/// case. Faults in it are an error: a reference that had to be rolled back is none.
+fn converged_at(
+    name: &str,
+    model: Model,
+    frames: usize,
+    substep: f32,
+) -> Result<Vec<Vec3>, String> {
+    let mut p = plan_for(name, model)?;
+    let s = *p.world.settings();
+    let substeps = (s.frame_dt / substep).ceil().max(1.0) as u32;
+    p.world
+        .set_settings(SolverSettings {
+            substeps,
+            max_substeps: s.max_substeps.max(substeps),
+            ..s
+        })
+        .map_err(|e| e.to_string())?;
+    for k in 0..frames {
+        if k < p.hostile_frames {
+            (p.drive)(&mut p.world, k);
+        } else if k == p.hostile_frames {
+            (p.release)(&mut p.world);
+        }
+        p.world.step();
+    }
+    if p.world.fault_count() > 0 {
+        return Err(format!(
+            "the converged run ({substeps} substeps a frame) had {} faults",
+            p.world.fault_count()
+        ));
+    }
+    Ok(p.world.positions().to_vec())
+}
+
+fn converged(name: &str, model: Model, frames: usize) -> Result<Vec<Vec3>, String> {
+    converged_at(name, model, frames, REFERENCE_SUBSTEP)
+}
+
+/// The largest node distance (m) between the end states of a case's converged
+/// reference at `substep` and at half of it: how far the reference itself is from
+/// converged. For `tests/tests/stress.rs`.
+///
+/// # Errors
+/// Where the case has no plan or either run faults.
+pub fn reference_spread(name: &str, model: Model, substep: f32) -> Result<f32, String> {
+    let p = plan_for(name, model)?;
+    let frames = p.hostile_frames + p.release_frames;
+    let a = converged_at(name, model, frames, substep)?;
+    let b = converged_at(name, model, frames, 0.5 * substep)?;
+    Ok(a.iter()
+        .zip(&b)
+        .map(|(p, q)| (*p - *q).length())
+        .fold(0.0, f32::max))
 }

@@ -129,6 +129,13 @@ pub struct System {
     pub energy: super::guard::EnergyWatch,
     /// Per island, whether it had contact candidates in the last frame stepped.
     pub in_contact: Vec<bool>,
+    /// The substep (s) of the last frame stepped, whose last projection left the
+    /// constraints' multipliers `λ` (0 before the first step): the energy check
+    /// reads the constraints' forces `λ / Δt²` from them.
+    pub lambda_dt: f32,
+    /// Whether the last frame stepped solved the springs in the projection
+    /// ([`SpringMode::Constraint`]).
+    pub lambda_spring_constraints: bool,
 }
 
 /// The expanded per-component node factors of the prediction, made for one substep
@@ -476,6 +483,8 @@ impl System {
     pub fn step(&mut self, settings: &SolverSettings) {
         let n_sub = settings.substeps.max(1) as usize;
         let dt = settings.frame_dt / n_sub as f32;
+        self.lambda_dt = dt;
+        self.lambda_spring_constraints = settings.spring_mode == SpringMode::Constraint;
         let ctx = SubstepCtx::new(dt);
         let plan = self.plan;
         let kernels = settings.kernels;
@@ -714,8 +723,17 @@ impl System {
                     }
                     if springs_here {
                         // The springs first (constraint mode): bilateral, never skipped.
-                        isl.spring_constraints
-                            .project(vw.x, vw.xp, vw.w, &ctx, vw.imp, kernels, solver);
+                        isl.spring_constraints.project(
+                            vw.x,
+                            vw.xp,
+                            vw.w,
+                            &ctx,
+                            vw.imp,
+                            kernels,
+                            solver,
+                            it,
+                            settings.iterations,
+                        );
                     }
                     if p.strain_limits {
                         // The first sweep records each block's slack; later ones skip,
