@@ -288,6 +288,9 @@ pub struct World {
     fault_speed: Option<f32>,
     /// The energy check's growth factor (`None`: off).
     energy_growth: Option<f32>,
+    /// A grasp's candidates, nearest first (reused; capacity for the largest grasp
+    /// plus one, so a grasp allocates nothing).
+    grasp_found: Vec<(f32, u32, ToolPart)>,
 }
 
 impl World {
@@ -310,6 +313,7 @@ impl World {
         } else {
             0.0
         };
+        let most_slots = tools.iter().map(|t| t.slots.len()).max().unwrap_or(0);
         Self {
             sys,
             bodies,
@@ -328,6 +332,7 @@ impl World {
             scene_diagonal: diagonal,
             fault_speed: None,
             energy_growth: Some(crate::solver::guard::ENERGY_GROWTH),
+            grasp_found: Vec::with_capacity(most_slots + 1),
         }
     }
 
@@ -888,6 +893,7 @@ impl World {
         let changed = tool.pose != pose;
         tool.pose = pose;
         let sys = &mut self.sys;
+        let found = &mut self.grasp_found;
         // Wake what the tool touches: its own nodes' island and those of the nodes it
         // held before this call and holds after it.
         let wake_held = |sys: &mut System, tool: &Tool| {
@@ -907,7 +913,7 @@ impl World {
         }
         let grasped = !tool.grasping && pose.opening < tool.desc.grasp_below;
         if grasped {
-            grasp(sys, tool);
+            grasp(sys, tool, found);
         } else if tool.grasping && pose.opening > tool.desc.release_above {
             for &slot in &tool.slots {
                 let k = slot.0 as usize;
@@ -1253,36 +1259,41 @@ impl World {
     }
 }
 
-/// Attach the tissue near the jaws of `tool` to its jaws.
-fn grasp(sys: &mut System, tool: &mut Tool) {
+/// Attach the tissue near the jaws of `tool` to its jaws: the movable nodes within
+/// `grasp_margin` of a jaw sphere, nearest first (ties by node id), as many as the
+/// tool has slots. `found` is the reused candidate list (capacity for the slots plus
+/// one, so nothing is allocated): a bounded insertion keeps the nearest, which is
+/// what sorting every candidate and keeping the first would give.
+fn grasp(sys: &mut System, tool: &mut Tool, found: &mut Vec<(f32, u32, ToolPart)>) {
     let x = &sys.nodes.positions;
-    let jaws: Vec<(usize, ToolPart)> = tool
-        .desc
-        .spheres
-        .iter()
-        .enumerate()
-        .filter(|(_, s)| s.part != ToolPart::Shaft)
-        .map(|(k, s)| (k, s.part))
-        .collect();
-    let mut found: Vec<(f32, u32, ToolPart)> = Vec::new();
+    let keep = tool.slots.len();
+    found.clear();
     for i in 0..sys.nodes.len() {
         if sys.nodes.inv_masses[i] <= 0.0 {
             continue;
         }
         let mut best: Option<(f32, ToolPart)> = None;
-        for &(k, part) in &jaws {
+        for (k, sphere) in tool.desc.spheres.iter().enumerate() {
+            if sphere.part == ToolPart::Shaft {
+                continue;
+            }
             let c = x[tool.nodes[k] as usize];
-            let gap = (x[i] - c).length() - tool.desc.spheres[k].radius;
+            let gap = (x[i] - c).length() - sphere.radius;
             if gap < tool.desc.grasp_margin && best.is_none_or(|(g, _)| gap < g) {
-                best = Some((gap, part));
+                best = Some((gap, sphere.part));
             }
         }
-        if let Some((gap, part)) = best {
-            found.push((gap, i as u32, part));
+        let Some((gap, part)) = best else {
+            continue;
+        };
+        // Nodes come in increasing order, so a tie in the gap goes after the ones
+        // already kept, as a sort by (gap, node) would put it.
+        let at = found.partition_point(|e| e.0.total_cmp(&gap).is_le());
+        if at < keep {
+            found.insert(at, (gap, i as u32, part));
+            found.truncate(keep);
         }
     }
-    found.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-    found.truncate(tool.slots.len());
     tool.held.clear();
     for (k, &(_, node, part)) in found.iter().enumerate() {
         let slot = tool.slots[k].0 as usize;

@@ -454,6 +454,16 @@ pub struct PairColouring {
 }
 
 impl PairColouring {
+    /// The elements its buffers have room for, all together (allocation accounting).
+    #[must_use]
+    pub fn capacity(&self) -> usize {
+        self.used.capacity()
+            + self.colour.capacity()
+            + self.counts.capacity()
+            + self.order.capacity()
+            + self.colours.capacity()
+    }
+
     /// Colour `m` pairs over `n` nodes.
     pub fn colour<const K: usize>(
         &mut self,

@@ -88,3 +88,55 @@ fn scenes_are_bit_identical_across_threads_and_runs() {
     }
     assert!(changed.is_empty(), "golden hashes differ: {changed:?}");
 }
+
+/// Two livers side by side, apart (two islands of more than
+/// [`viscera::PARALLEL_ISLAND`] elements each, so the step runs the islands' work on
+/// the pool at once), their tops pinned, under gravity: the final positions' hash
+/// after `frames` frames on a pool of `threads`.
+fn two_livers(frames: usize, threads: usize) -> u64 {
+    use viscera::geometry::procedural::liver;
+    use viscera::glam::Vec3;
+    use viscera::{Material, SceneBuilder};
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .expect("pool");
+    pool.install(|| {
+        let mut scene = SceneBuilder::new();
+        for (k, name) in ["left", "right"].into_iter().enumerate() {
+            let mesh = liver(Vec3::new(0.4 * k as f32, 0.0, 0.0), 1200);
+            let top = mesh.positions.iter().map(|p| p.z).fold(f32::MIN, f32::max);
+            let body = scene.solid(name, &mesh, &Material::liver());
+            scene.pin_where(body, |p| p.z > top - 0.01);
+        }
+        let (mut world, _) = scene.build().expect("valid");
+        let sys = world.system();
+        let big = sys
+            .islands
+            .iter()
+            .filter(|i| i.elements() >= viscera::PARALLEL_ISLAND)
+            .count();
+        assert!(
+            big >= 2 && sys.parallel_islands,
+            "{big} islands of {} elements or more: the islands would not run in parallel",
+            viscera::PARALLEL_ISLAND
+        );
+        for _ in 0..frames {
+            world.step();
+        }
+        assert_eq!(world.fault_count(), 0);
+        hash(world.positions())
+    })
+}
+
+#[test]
+fn islands_stepped_in_parallel_are_bit_identical_across_threads_and_runs() {
+    const GOLDEN: u64 = 0x1e9f_c132_bd37_5426;
+    let one = two_livers(30, 1);
+    let two = two_livers(30, 2);
+    let again = two_livers(30, 2);
+    println!("two livers: {one:#018x} (1 thread), {two:#018x} (2 threads)");
+    assert_eq!(one, two, "1 vs 2 threads");
+    assert_eq!(two, again, "repeated run");
+    assert_eq!(one, GOLDEN, "golden hash: {one:#018x}");
+}

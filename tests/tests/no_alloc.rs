@@ -1,7 +1,9 @@
 //! `World::step` allocates nothing after warm-up: stepping the cholecystectomy scene
 //! (springs, implicit dashpots, every constraint kind, broad and narrow phase, a
 //! moving grasper holding tissue; with each solver variant) and a scene with a
-//! kinematic node makes no heap allocation at all.
+//! kinematic node makes no heap allocation at all. Over the cholecystectomy's whole
+//! script, every frame that allocates is one whose contact buffers grew
+//! (`System::contact_capacity`), and the grasp and the release allocate nothing.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -53,14 +55,41 @@ fn stepping_allocates_nothing() {
     use viscera::scenes::DefaultScene;
     use viscera::SolverSettings;
 
-    // The cholecystectomy: warm up through the grasp (grasp events may allocate), then
-    // count over frames of the drag, with contacts, the grasp and the membrane active.
-    let mut scene = DefaultScene::new();
     let frame = |scene: &mut DefaultScene| {
         let t = scene.world.time() + 1.0 / 60.0;
         scene.drive(t);
         scene.world.step();
     };
+
+    // The whole script, frame by frame (the tool pose set and the step): a frame
+    // that allocates is one in which the contact buffers grew past any earlier
+    // frame's, and the frames of the grasp and of the release allocate nothing.
+    let mut scene = DefaultScene::new();
+    let (mut most, mut events, mut growing) = (0, 0, Vec::new());
+    for f in 1..=scene.frames {
+        let was = scene.world.tools()[0].grasping;
+        let n = count(|| frame(&mut scene));
+        let capacity = scene.world.system().contact_capacity();
+        let grew = capacity > most;
+        most = most.max(capacity);
+        if was != scene.world.tools()[0].grasping {
+            events += 1;
+            assert_eq!(n, 0, "frame {f}: the grasp or release allocated {n} times");
+        }
+        assert!(
+            n == 0 || grew,
+            "frame {f}: {n} allocations, and the contact buffers did not grow"
+        );
+        if n > 0 {
+            growing.push((f, n));
+        }
+    }
+    assert_eq!(events, 2, "the script grasps once and releases once");
+    println!("cholecystectomy script: frames that allocated (frame, count), each with its contact buffers grown: {growing:?}");
+
+    // The cholecystectomy: warm up through the grasp, then count over frames of the
+    // drag, with contacts, the grasp and the membrane active.
+    let mut scene = DefaultScene::new();
     for _ in 0..130 {
         frame(&mut scene);
     }

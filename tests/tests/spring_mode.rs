@@ -724,3 +724,30 @@ fn subnormal_spring_in_constraint_mode_is_a_free_mass() {
     println!("moved {got:.6} m, F t² / 2m = {want:.6} m");
     assert!((got - want).abs() < 0.01 * want, "{got} vs {want}");
 }
+
+/// The energy check reads a spring constraint's energy from the force it exerted,
+/// not from its stretch. At one to three sweeps the stiff chain hangs far
+/// lower than its static sag (11 to 23 times; the sweeps do not carry the load up), so its
+/// stretch, counted as `C²/2α`, is far more energy than gravity gave it: counted that
+/// way the check rolled the chain back in 598 of its 600 frames and it never moved.
+/// Counted as `α F²/2` with `F = λ/Δt²`, no frame faults and the chain settles.
+#[test]
+fn the_energy_check_lets_an_unconverged_chain_settle() {
+    for iterations in [1, 2, 3] {
+        let mut w = chain(SpringMode::Constraint, 360.0, 2, iterations);
+        for _ in 0..600 {
+            w.step();
+        }
+        let ke = w.kinetic_energy();
+        let sag = -0.09 - f64::from(w.positions()[9].z);
+        println!(
+            "{iterations} sweeps: {} faults, kinetic energy {ke:.2e} J, sag {:.2} mm (static {:.2} mm)",
+            w.fault_count(),
+            1e3 * sag,
+            1e3 * chain_sag(360.0)
+        );
+        assert_eq!(w.fault_count(), 0, "{iterations} sweeps");
+        assert!(ke < 1e-12, "{iterations} sweeps: kinetic energy {ke}");
+        assert!(sag > 5.0 * chain_sag(360.0), "unconverged: {sag}");
+    }
+}

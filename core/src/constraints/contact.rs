@@ -143,6 +143,28 @@ pub struct PreparedPairs {
     scratch_b: Vec<u32>,
 }
 
+impl Contacts {
+    /// The elements the pair lists and their prepared view have room for, all
+    /// together: it grows only in a frame with more pairs than any before
+    /// (allocation accounting).
+    #[must_use]
+    pub fn capacity(&self) -> usize {
+        let pp = &self.prepared;
+        self.kinds.capacity()
+            + self.a.capacity()
+            + self.b.capacity()
+            + self.lambdas.capacity()
+            + pp.p.capacity()
+            + pp.other.capacity()
+            + pp.reach.capacity()
+            + pp.sphere_colours.capacity()
+            + pp.triangle_colours.capacity()
+            + pp.scratch_kinds.capacity()
+            + pp.scratch_a.capacity()
+            + pp.scratch_b.capacity()
+    }
+}
+
 /// The constraint value `C` of one pair at positions `x` (negative when it
 /// penetrates; by distance alone, without the side test of the projection, see
 /// [`viscera_simd::contacts`]); `None` when the pair is degenerate (coincident

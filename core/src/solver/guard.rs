@@ -47,23 +47,26 @@
 //! does work on is also watched for energy it makes itself. Its mechanical energy
 //!
 //! ```text
-//! E = ½ Σ m v² + Σ U_law(e) + ½ Σ k_m (e − q)² + Σ α F_c² / 2  −  Σ (m g + F) · x
+//! E = ½ Σ m v² + Σ U_law(e) + ½ Σ k_m (e − q)² + Σ min(C² / 2α, α F_c² / 2)  −  Σ (m g + F) · x
 //! ```
 //!
 //! (kinetic; the springs' law integrated, `k1 e⁴/4` up to the knee `e*` and the
 //! linear branch past it; the Maxwell branches; the compliant constraints, tet and
-//! surface volumes, strain limits and attachments, each `α F_c² / 2` with `F_c = λ/Δt²`
-//! the force its multiplier exerted in the last substep; gravity and the constant
-//! loads as potentials) is taken in `f64` when its quiet stretch begins, `E_ref`, and
-//! after every frame of it. With the springs in the projection
-//! ([`crate::SpringMode::Constraint`]) each spring is counted the same way, through
-//! its constraint (its compliance holds the law's tangent and the Maxwell branch),
-//! and not by its law. A converged constraint has `C = −α F_c`, so `α F_c² / 2` is its
-//! `C² / 2α`; unconverged, `C² / 2α` counts a stretch the sweeps left behind as energy
-//! the island holds although no force of that size ever acted (a chain of stiff
-//! spring constraints at one sweep hangs several times lower than its static sag,
-//! and counting its stretch that way rolled it back in 598 of 600 frames), while the
-//! force is what the solver applied. The island fails when
+//! surface volumes, strain limits past their band and attachments, each the smaller
+//! of `C² / 2α` and `α F_c² / 2`, with `F_c = λ/Δt²` the force its multiplier exerted
+//! in the last substep; gravity and the constant loads as potentials) is taken in
+//! `f64` when its quiet stretch begins, `E_ref`, and after every frame of it. With the
+//! springs in the projection ([`crate::SpringMode::Constraint`]) each spring counts
+//! the smaller of its law's (and Maxwell branch's) energy and its constraint's
+//! `α F_c² / 2`. A converged constraint has `C = −α F_c`, and the two agree. Sweeps
+//! that have not converged make them differ either way: a stretch they left behind
+//! is counted by `C² / 2α` as energy although no force of that size acted (a chain of
+//! stiff spring constraints at one sweep hangs 23 times lower than its static sag,
+//! and counted so the check rolled it back in 598 of 600 frames), while a multiplier
+//! caught mid-oscillation between sweeps can exert a force its spring's stretch does
+//! not hold (counted so, a beam of cubic spring constraints at four sweeps was
+//! rolled back in 53 of 60 frames). Neither is energy the island made; a runaway grows
+//! both, and its kinetic energy with them. The island fails when
 //!
 //! ```text
 //! E − E_ref > (G − 1) S + ½ Σ m v_f²,    S = max(E_ref − Φ_ref, max |Φ − Φ_ref|)
@@ -463,32 +466,39 @@ impl System {
             e.floor += 0.5 * m * vf2;
         }
         let len = |a: u32, b: u32| (x[b as usize].as_dvec3() - x[a as usize].as_dvec3()).length();
-        // A compliant constraint's energy from the force it last exerted,
-        // `F = λ / Δt²`: `α F² / 2` (see the module docs).
+        // A compliant constraint holds the smaller of its stretch's energy and the
+        // energy of the force it last exerted, `F = λ / Δt²` (see the module docs).
         let h2 = f64::from(self.lambda_dt).powi(2);
-        let held = |alpha: f32, lambda: f32| {
-            let f = f64::from(lambda) / h2;
-            0.5 * f64::from(alpha) * f * f
+        let stored = |stretch: f64, alpha: f32, lambda: f32| {
+            if h2 > 0.0 {
+                let f = f64::from(lambda) / h2;
+                stretch.min(0.5 * f64::from(alpha) * f * f)
+            } else {
+                stretch
+            }
         };
-        let sc = &isl.spring_constraints.limits;
-        if self.lambda_spring_constraints {
-            for (&a, &l) in sc.compliances.iter().zip(&sc.lambdas) {
-                e.free += held(a, l);
-            }
-        }
         let sp = &isl.springs;
-        for s in 0..sp.len() {
-            if self.lambda_spring_constraints {
-                // The springs' law and Maxwell branch are in their constraints.
-                break;
-            }
-            let l = len(sp.a[s], sp.b[s]);
-            let ext = l - f64::from(sp.rest_lengths[s]);
-            e.free += law_energy(ext, f64::from(sp.k1[s]), f64::from(sp.k2[s]));
+        let spring_energy = |s: usize| {
+            let ext = len(sp.a[s], sp.b[s]) - f64::from(sp.rest_lengths[s]);
+            let mut u = law_energy(ext, f64::from(sp.k1[s]), f64::from(sp.k2[s]));
             let km = f64::from(sp.maxwell_stiffness[s]);
             if km > 0.0 {
                 let d = ext - f64::from(sp.maxwell_state[s]);
-                e.free += 0.5 * km * d * d;
+                u += 0.5 * km * d * d;
+            }
+            u
+        };
+        if self.lambda_spring_constraints {
+            // Each spring through its constraint (the springs with neither law nor
+            // dashpot have none, and hold nothing).
+            let sc = &isl.spring_constraints;
+            for (c, &s) in sc.spring.iter().enumerate() {
+                let (a, l) = (sc.limits.compliances[c], sc.limits.lambdas[c]);
+                e.free += stored(spring_energy(s as usize), a, l);
+            }
+        } else {
+            for s in 0..sp.len() {
+                e.free += spring_energy(s);
             }
         }
         let sl = &isl.strain_limits;
@@ -497,7 +507,12 @@ impl System {
             if alpha <= 0.0 {
                 continue;
             }
-            e.free += held(sl.compliances[s], sl.lambdas[s]);
+            let l = len(sl.a[s], sl.b[s]);
+            let l0 = f64::from(sl.rest_lengths[s]);
+            let over = l - (1.0 + f64::from(sl.max_stretch[s])) * l0;
+            let under = (1.0 - f64::from(sl.max_compression[s])) * l0 - l;
+            let c = over.max(under).max(0.0);
+            e.free += stored(c * c / (2.0 * alpha), sl.compliances[s], sl.lambdas[s]);
         }
         let tv = &isl.tet_volumes;
         for t in 0..tv.tets.len() {
@@ -505,7 +520,10 @@ impl System {
             if alpha <= 0.0 {
                 continue;
             }
-            e.free += held(tv.compliances[t], tv.lambdas[t]);
+            let [a, b, c, d] = tv.tets[t].map(|i| x[i as usize].as_dvec3());
+            let v6 = (b - a).cross(c - a).dot(d - a);
+            let cv = v6 - f64::from(tv.rest_6v[t]);
+            e.free += stored(cv * cv / (2.0 * alpha), tv.compliances[t], tv.lambdas[t]);
         }
         let sv = &isl.surface_volumes;
         for c in 0..sv.len() {
@@ -513,7 +531,8 @@ impl System {
             if alpha <= 0.0 {
                 continue;
             }
-            e.free += held(sv.compliances[c], sv.lambdas[c]);
+            let cv = sv.sum_6v(c, x) - f64::from(sv.pressures[c]) * f64::from(sv.rest_6v[c]);
+            e.free += stored(cv * cv / (2.0 * alpha), sv.compliances[c], sv.lambdas[c]);
         }
         let at = &self.attachments;
         for a in 0..at.nodes.len() {
@@ -522,7 +541,8 @@ impl System {
             if !at.active[a] || alpha <= 0.0 || !r.contains(&i) {
                 continue;
             }
-            e.free += held(at.compliances[a], at.lambdas[a]);
+            let c = (n.positions[i].as_dvec3() - at.targets[a].as_dvec3()).length();
+            e.free += stored(c * c / (2.0 * alpha), at.compliances[a], at.lambdas[a]);
         }
         e
     }

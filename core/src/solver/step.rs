@@ -455,6 +455,19 @@ impl System {
         self.islands.iter().map(|i| i.springs.len()).sum()
     }
 
+    /// The elements the broad phase's and the contacts' buffers have room for, all
+    /// together. These are the step's only buffers sized by what a frame meets
+    /// rather than by the scene: they grow (and keep their size) in a frame whose
+    /// contact candidates outnumber any frame's before, and that is the only way a
+    /// step allocates after its first frame (`tests/tests/no_alloc.rs`).
+    #[must_use]
+    pub fn contact_capacity(&self) -> usize {
+        self.hash.capacity()
+            + self.contacts.capacity()
+            + self.sphere_boxes.capacity()
+            + self.triangle_boxes.capacity()
+    }
+
     /// Number of (strain-limit, tet-volume, surface-volume) constraints over all
     /// islands.
     #[must_use]

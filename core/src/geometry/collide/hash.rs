@@ -491,6 +491,19 @@ impl SpatialHash {
         self.cell as f32
     }
 
+    /// The elements its buffers have room for, all of them together: it grows only
+    /// when a call needs more than any call before (allocation accounting).
+    #[must_use]
+    pub fn capacity(&self) -> usize {
+        self.starts.capacity()
+            + self.entries.capacity()
+            + self.large.capacity()
+            + self.sides.capacity()
+            + self.pairs.capacity()
+            + self.spare.capacity()
+            + self.counts.capacity()
+    }
+
     /// The pairs the last call found.
     #[must_use]
     pub fn pairs(&self) -> &[(u32, u32)] {
