@@ -727,7 +727,7 @@ fn subnormal_spring_in_constraint_mode_is_a_free_mass() {
 
 /// The energy check reads a spring constraint's energy from the force it exerted,
 /// not from its stretch. At one to three sweeps the stiff chain hangs far
-/// lower than its static sag (11 to 23 times; the sweeps do not carry the load up), so its
+/// lower than its static sag (8 to 23 times; the sweeps do not carry the load up), so its
 /// stretch, counted as `C²/2α`, is far more energy than gravity gave it: counted that
 /// way the check rolled the chain back in 598 of its 600 frames and it never moved.
 /// Counted as `α F²/2` with `F = λ/Δt²`, no frame faults and the chain settles.

@@ -202,9 +202,9 @@ fn the_converged_reference_is_converged() {
 }
 
 /// The ordinary box of the cases (6 × 4 × 4 cm, pinned at `x = 0`, 0.02 N down on the
-/// far corner for 2 s, then released), its largest node distance from rest 1 s after
-/// the release.
-fn released_box_distance(material: Material) -> f32 {
+/// far corner for 2 s, then released), its largest node distance from rest `seconds`
+/// after the release.
+fn released_box_distance(material: Material, seconds: usize) -> f32 {
     let mesh = box_tets(Vec3::ZERO, Vec3::new(0.06, 0.04, 0.04), [6, 4, 4]);
     let pinned: Vec<u32> = (0..mesh.positions.len() as u32)
         .filter(|&i| mesh.positions[i as usize].x < 1e-4)
@@ -248,14 +248,17 @@ fn the_cubic_box_creeps_back_where_the_linear_one_returns() {
     // within the 2 % rule a second after release.
     let r = run_case("ordinary", Model::Method);
     let soft = Material::soft_tissue();
-    let cubic = released_box_distance(soft);
-    let linear = released_box_distance(Material { k1: 0.0, ..soft });
+    let cubic = released_box_distance(soft, 1);
+    let later = released_box_distance(soft, 30);
+    let linear = released_box_distance(Material { k1: 0.0, ..soft }, 1);
     println!(
-        "1 s after release: cubic {:.2} mm, linear {:.4} mm from rest (2 % rule: {:.2} mm)",
+        "after release: cubic {:.2} mm (1 s), {:.2} mm (30 s); linear {:.4} mm (1 s) from rest (2 % rule: {:.2} mm)",
         cubic * 1e3,
+        later * 1e3,
         linear * 1e3,
         r.tolerance * 1e3
     );
     assert!(linear < r.tolerance, "{linear}");
+    assert!(later > 2.0 * r.tolerance, "{later}");
     assert!(cubic > 5.0 * r.tolerance, "{cubic}");
 }

@@ -55,14 +55,13 @@
 //! (coloured once, when the mode is first used) and projected with
 //! [`StrainLimits::project_bilateral`], every sweep, before the strain limits.
 //!
-//! The Gauss–Seidel sweeps over them alternate direction (colours first to last, then
-//! last to first), and an odd count's last sweep goes both ways, so the substep's
-//! sweeps form a palindrome: a symmetric Gauss–Seidel iteration. Linearised about rest,
-//! a substep with sweep operator `T` has eigenvalues `s = μ ± √(μ² − μ)` for each
-//! eigenvalue `μ` of `T`; a one-sided sweep's complex `μ` near 1 give `|s| > 1`, and a
-//! stiff sac of spring constraints grew from rounding noise to 0.05 m/s at one sweep
-//! (STABILITY.md, finding 8). A symmetric sweep's `μ` are real in `[0, 1]`, where
-//! `|s|² = μ ≤ 1` (docs/model.md, "Why the springs' sweeps are symmetric").
+//! Each Gauss–Seidel sweep over them is symmetric: the colours first to last, then
+//! last to first. Linearised about rest, a substep with sweep operator `T` has
+//! eigenvalues `s = μ ± √(μ² − μ)` for each eigenvalue `μ` of `T`; a one-sided
+//! sweep's complex `μ` near 1 give `|s| > 1`, and a stiff sac of spring constraints
+//! grew from rounding noise to 0.05 m/s at one sweep (STABILITY.md, finding 8). A
+//! symmetric sweep's `μ` are real in `[0, 1]`, where `|s|² = μ ≤ 1` (docs/model.md,
+//! "Why the springs' sweeps are symmetric").
 
 use super::{StrainLimits, SubstepCtx};
 use crate::data::Springs;
@@ -282,12 +281,10 @@ impl SpringConstraints {
         }
     }
 
-    /// Sweep `it` (from 0) of the substep's `iterations` over the constraints as
-    /// `solver` says (see [`StrainLimits::project_bilateral`]). Gauss–Seidel and the
-    /// hybrid alternate direction, even sweeps forward and odd ones backward, and an
-    /// odd count's last sweep goes forward and back, so that the substep's sweeps over
-    /// the springs always make a symmetric whole (the module docs say why). Jacobi
-    /// has no order: one pass a sweep.
+    /// One sweep over the constraints as `solver` says (see
+    /// [`StrainLimits::project_bilateral`]): for Gauss–Seidel and the hybrid, a
+    /// symmetric one, the colours first to last and then last to first (the module
+    /// docs say why); for Jacobi, which has no order, one pass.
     #[allow(clippy::too_many_arguments)]
     pub fn project(
         &mut self,
@@ -298,14 +295,10 @@ impl SpringConstraints {
         imp: &mut [Vec3],
         kernels: crate::Kernels,
         solver: crate::Solver,
-        it: u32,
-        iterations: u32,
     ) {
-        let ordered = solver != crate::Solver::Jacobi;
-        let backward = ordered && it % 2 == 1;
         self.limits
-            .project_bilateral(x, x_prev, w, ctx, imp, kernels, solver, backward);
-        if ordered && !backward && it + 1 == iterations {
+            .project_bilateral(x, x_prev, w, ctx, imp, kernels, solver, false);
+        if solver != crate::Solver::Jacobi {
             self.limits
                 .project_bilateral(x, x_prev, w, ctx, imp, kernels, solver, true);
         }

@@ -53,11 +53,23 @@
 //! case keeps volume) every body's volume ratio is in `[0.5, 1.5]` (not collapsed,
 //! not inverted), and every movable node is within [`RETURN_TOLERANCE`] (2 %) of the
 //! scene's rest diagonal (the diagonal of the rest positions' bounding box, pinned
-//! nodes included: 1.65 mm for the box) from its reference. The reference is the
-//! rest position where the case removes its load (every box case), and, where it
-//! keeps one on (the tool case: gravity, the grasper left 2 cm past the liver), the
-//! same model's scene stepped as many frames with the grasper left at its start pose
-//! (its static state under gravity, as far as that run has reached it).
+//! nodes included: 1.65 mm for the box) from its reference:
+//! - the box cases pulled and released (`ordinary`, `dt_0.1s`, the stiffnesses,
+//!   `compliance_0`, the masses): the same case, model and load history stepped at
+//!   [`REFERENCE_SUBSTEP`] (64 substeps of a 1/60 s frame), where the physics has gone
+//!   by the end. Not rest: the paper's cubic law has no stiffness at rest, so the
+//!   released box creeps back over tens of seconds (the ordinary box is 18.4 mm from
+//!   rest 1 s after the release, 5.8 mm after 30 s; with linear springs it is back in
+//!   a second: `tests/tests/stress.rs`), and a rule against rest would fail the
+//!   baseline itself;
+//!   `one_tet` (pulled and released the same way) is judged so too;
+//! - rest where the load goes away and the body must be back where it started:
+//!   `huge_load` (rolled back, it never moved), `inverted` (the repair puts every tet
+//!   back on its rest shape), `all_pinned`;
+//! - where the case keeps a load on (the tool case: gravity, the grasper left 2 cm
+//!   past the liver), the same model's scene stepped as many frames with the grasper
+//!   left at its start pose (its static state under gravity, as far as that run has
+//!   reached it).
 //!
 //! A scene the builder refuses (`coincident_nodes`: zero-length springs, which have
 //! no direction to pull along) is reported apart as **refused**, with the builder's
@@ -475,7 +487,10 @@ fn plan(name: &str, model: Model) -> Result<Plan, String> {
             let mut scene = SceneBuilder::new();
             let body = scene.solid("tet", &mesh, &for_model(soft, model));
             scene.pin(body, &[0, 1, 2]);
-            Ok(pulled(built(&scene)?, 3, 120, 60))
+            // Pulled and released like the box, it creeps back under the cubic law.
+            let mut p = pulled(built(&scene)?, 3, 120, 60);
+            p.reference = Reference::Converged;
+            Ok(p)
         }
         "coincident_nodes" => {
             let (mut mesh, pinned, far) = box_mesh();

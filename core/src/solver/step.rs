@@ -736,17 +736,8 @@ impl System {
                     }
                     if springs_here {
                         // The springs first (constraint mode): bilateral, never skipped.
-                        isl.spring_constraints.project(
-                            vw.x,
-                            vw.xp,
-                            vw.w,
-                            &ctx,
-                            vw.imp,
-                            kernels,
-                            solver,
-                            it,
-                            settings.iterations,
-                        );
+                        isl.spring_constraints
+                            .project(vw.x, vw.xp, vw.w, &ctx, vw.imp, kernels, solver);
                     }
                     if p.strain_limits {
                         // The first sweep records each block's slack; later ones skip,
