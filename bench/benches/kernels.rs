@@ -338,7 +338,6 @@ impl Tets {
             w: [&self.w[0], &self.w[1], &self.w[2], &self.w[3]],
             colours: &self.colours,
             serial_from: self.serial_from,
-            backward: false,
         }
     }
 }
@@ -426,6 +425,7 @@ impl Strains {
             beta: &self.beta,
             colours: &self.colours,
             serial_from: self.serial_from,
+            backward: false,
         }
     }
 

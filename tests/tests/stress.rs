@@ -223,7 +223,7 @@ fn released_box_distance(material: Material, seconds: usize) -> f32 {
         ..SolverSettings::default()
     });
     let (mut w, _) = scene.build().expect("valid");
-    for k in 0..180 {
+    for k in 0..120 + 60 * seconds {
         let f = if k < 120 {
             Vec3::new(0.0, 0.0, -0.02)
         } else {
