@@ -24,7 +24,8 @@
 //! Maxwell states to the substep's starting extensions and sets each spring
 //! constraint's compliance and target from them (the law's tangent plus the Maxwell
 //! branch's backward-Euler stiffness); step 2 has no dashpot solve; and in step 3 every sweep
-//! projects each island's spring constraints first, before its strain limits (see
+//! projects each island's spring constraints first, forward and then backward (a
+//! symmetric sweep), before its strain limits (see
 //! [`crate::constraints::spring_constraint`]).
 
 use super::island::{Elements, Island};
