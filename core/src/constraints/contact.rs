@@ -32,6 +32,7 @@
 //! primitive can move in a frame; the narrow phase runs in every iteration on those
 //! candidates.
 
+use super::sweep::Kernels;
 use super::SubstepCtx;
 use crate::geometry::collide::closest_point_on_triangle;
 use glam::Vec3;
@@ -322,7 +323,7 @@ impl Contacts {
         ctx: &SubstepCtx,
         imp: &mut [Vec3],
         last: bool,
-        kernels: crate::Kernels,
+        kernels: Kernels,
     ) {
         if self.kinds.is_empty() {
             return;
@@ -364,11 +365,11 @@ impl Contacts {
         };
         use viscera_simd::contacts as kc;
         match kernels {
-            crate::Kernels::Scalar => {
+            Kernels::Scalar => {
                 kc::project_sphere_pairs(&mut st, &ss, lam_s, &k);
                 kc::project_sphere_triangles(&mut st, &tri, lam_t, &k);
             }
-            crate::Kernels::Simd => {
+            Kernels::Simd => {
                 kc::project_sphere_pairs_x8(&mut st, &ss, lam_s, &k);
                 kc::project_sphere_triangles_x8(&mut st, &tri, lam_t, &k);
             }

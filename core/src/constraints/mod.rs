@@ -31,16 +31,18 @@
 //! Tet volumes and strain limits are the bulk of the constraints. At build time they
 //! are greedily coloured (no two constraints of a colour share a node; see
 //! [`viscera_simd::Colouring`]) and stored sorted by colour, and a sweep projects them
-//! colour by colour, eight at a time in SIMD lanes ([`crate::Kernels::Simd`]) or one
-//! at a time ([`crate::Kernels::Scalar`]) — Gauss–Seidel in colour order, the same
+//! colour by colour, eight at a time in SIMD lanes ([`Kernels::Simd`]) or one
+//! at a time ([`Kernels::Scalar`]) — Gauss–Seidel in colour order, the same
 //! numbers either way. Constraints beyond the 64th colour go to an overflow colour
 //! projected one at a time.
 //!
 //! # Solver variants
-//! Which of these sweeps runs is the [`crate::Solver`] setting: the coloured
+//! Which of these sweeps runs is the [`Solver`] setting: the coloured
 //! Gauss–Seidel sweep above, a Jacobi pass over every constraint of the kind
 //! ([`viscera_simd::jacobi`]), or the Gauss–Seidel sweep over the long colours followed
-//! by a Jacobi pass over the rest ([`crate::HYBRID_MIN_COLOUR`]). The [`JacobiPass`] of
+//! by a Jacobi pass over the rest ([`HYBRID_MIN_COLOUR`]). The variants, the kernel
+//! choice and the order of a sweep's parts are [`sweep`]'s, in one place for every
+//! kind. The [`JacobiPass`] of
 //! each coloured set is planned on its first use in a variant and kept until the
 //! colouring, the masses or the variant change.
 
@@ -50,6 +52,7 @@ mod plane;
 pub mod spring_constraint;
 mod strain_limit;
 mod surface_volume;
+pub mod sweep;
 mod tet_volume;
 
 pub use attachment::{AttachmentId, Attachments};
@@ -58,6 +61,7 @@ pub use plane::Planes;
 pub use spring_constraint::SpringConstraints;
 pub use strain_limit::StrainLimits;
 pub use surface_volume::SurfaceVolumes;
+pub use sweep::{Kernels, Solver, HYBRID_MIN_COLOUR};
 pub use tet_volume::{six_volume_and_gradients, TetVolumes};
 
 /// The XPBD multiplier increment `Δλ` of one constraint.
@@ -88,7 +92,7 @@ pub fn xpbd_delta(
 #[derive(Clone, Debug, Default)]
 pub struct JacobiPass {
     /// The variant the plan was made for (`None`: not made, or out of date).
-    pub made_for: Option<crate::Solver>,
+    pub made_for: Option<Solver>,
     /// The plan.
     pub plan: viscera_simd::JacobiPlan,
     /// Scratch of the pass.
@@ -103,45 +107,8 @@ impl JacobiPass {
 
     /// Whether the plan is the one for `solver`.
     #[must_use]
-    pub fn is_for(&self, solver: crate::Solver) -> bool {
+    pub fn is_for(&self, solver: Solver) -> bool {
         self.made_for == Some(solver)
-    }
-}
-
-/// The constraint ranges a Jacobi pass of `solver` takes from a set of `len` constraints
-/// coloured as `colours` (colour `c` is `colours[c]..colours[c + 1]`, the colours from
-/// `serial_from` on are the overflow colour): all of them for [`crate::Solver::Jacobi`];
-/// for [`crate::Solver::Hybrid`] the colours shorter than [`crate::HYBRID_MIN_COLOUR`]
-/// and the overflow colour, neighbours merged; none for Gauss–Seidel. An uncoloured
-/// set (`colours` empty) counts as one overflow colour.
-#[must_use]
-pub fn jacobi_ranges(
-    solver: crate::Solver,
-    colours: &[u32],
-    serial_from: usize,
-    len: usize,
-) -> Vec<std::ops::Range<usize>> {
-    match solver {
-        crate::Solver::GaussSeidel => Vec::new(),
-        crate::Solver::Jacobi => std::iter::once(0..len).collect(),
-        crate::Solver::Hybrid => {
-            let coloured = colours.last().map(|&c| c as usize) == Some(len);
-            if !coloured {
-                return std::iter::once(0..len).collect();
-            }
-            let mut out: Vec<std::ops::Range<usize>> = Vec::new();
-            for (ci, c) in colours.windows(2).enumerate() {
-                let (lo, hi) = (c[0] as usize, c[1] as usize);
-                if lo == hi || (ci < serial_from && hi - lo >= crate::HYBRID_MIN_COLOUR) {
-                    continue;
-                }
-                match out.last_mut() {
-                    Some(r) if r.end == lo => r.end = hi,
-                    _ => out.push(lo..hi),
-                }
-            }
-            out
-        }
     }
 }
 

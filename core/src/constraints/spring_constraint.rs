@@ -63,6 +63,7 @@
 //! symmetric sweep's `μ` are real in `[0, 1]`, where `|s|² = μ ≤ 1` (docs/model.md,
 //! "Why the springs' sweeps are symmetric").
 
+use super::sweep::{Kernels, Solver};
 use super::{StrainLimits, SubstepCtx};
 use crate::data::Springs;
 use glam::Vec3;
@@ -293,12 +294,12 @@ impl SpringConstraints {
         w: &[f32],
         ctx: &SubstepCtx,
         imp: &mut [Vec3],
-        kernels: crate::Kernels,
-        solver: crate::Solver,
+        kernels: Kernels,
+        solver: Solver,
     ) {
         self.limits
             .project_bilateral(x, x_prev, w, ctx, imp, kernels, solver, false);
-        if solver != crate::Solver::Jacobi {
+        if solver != Solver::Jacobi {
             self.limits
                 .project_bilateral(x, x_prev, w, ctx, imp, kernels, solver, true);
         }

@@ -12,6 +12,7 @@
 //! The multiplier is clamped to its sign each iteration, so a limit that was pushed
 //! earlier in the substep can let go again when the edge relaxes.
 
+use super::sweep::{Kernels, Solver};
 use super::SubstepCtx;
 use glam::Vec3;
 
@@ -48,7 +49,7 @@ pub struct StrainLimits {
     pub max_length: f32,
     /// First colour whose limits may share nodes (projected one at a time).
     pub serial_from: usize,
-    /// The Jacobi pass of [`crate::Solver::Jacobi`] and [`crate::Solver::Hybrid`]
+    /// The Jacobi pass of [`Solver::Jacobi`] and [`Solver::Hybrid`]
     /// (planned on first use).
     pub jacobi: super::JacobiPass,
 }
@@ -143,10 +144,10 @@ impl StrainLimits {
         self.colours.len().saturating_sub(1)
     }
 
-    /// One sweep over all limits: for [`crate::Solver::GaussSeidel`] colour by colour
+    /// One sweep over all limits: for [`Solver::GaussSeidel`] colour by colour
     /// (an uncoloured set is swept one limit at a time in storage order); for
-    /// [`crate::Solver::Jacobi`] one Jacobi pass over every limit; for
-    /// [`crate::Solver::Hybrid`] the colours of at least [`crate::HYBRID_MIN_COLOUR`]
+    /// [`Solver::Jacobi`] one Jacobi pass over every limit; for
+    /// [`Solver::Hybrid`] the colours of at least [`super::HYBRID_MIN_COLOUR`]
     /// limits by Gauss–Seidel, then one Jacobi pass over the rest (see
     /// [`viscera_simd::jacobi`]). `w` holds the inverse masses of nodes `0..w.len()`.
     ///
@@ -163,8 +164,8 @@ impl StrainLimits {
         w: &[f32],
         ctx: &SubstepCtx,
         imp: &mut [Vec3],
-        kernels: crate::Kernels,
-        solver: crate::Solver,
+        kernels: Kernels,
+        solver: Solver,
         reference: &[Vec3],
         first: bool,
     ) {
@@ -188,8 +189,8 @@ impl StrainLimits {
         w: &[f32],
         ctx: &SubstepCtx,
         imp: &mut [Vec3],
-        kernels: crate::Kernels,
-        solver: crate::Solver,
+        kernels: Kernels,
+        solver: Solver,
         backward: bool,
     ) {
         self.sweep(
@@ -215,8 +216,8 @@ impl StrainLimits {
         w: &[f32],
         ctx: &SubstepCtx,
         imp: &mut [Vec3],
-        kernels: crate::Kernels,
-        solver: crate::Solver,
+        kernels: Kernels,
+        solver: Solver,
         reference: &[Vec3],
         first: bool,
         bilateral: bool,
@@ -242,7 +243,7 @@ impl StrainLimits {
             backward,
         };
         // A Jacobi sweep has no Gauss–Seidel blocks to record or skip.
-        let use_slack = !reference.is_empty() && solver != crate::Solver::Jacobi;
+        let use_slack = !reference.is_empty() && solver != Solver::Jacobi;
         let moved = if first || !use_slack {
             0.0
         } else {
@@ -282,81 +283,58 @@ impl StrainLimits {
             moved,
             eps: 1e-6 * self.max_length,
         };
-        use crate::{Kernels, Solver};
+        use super::sweep::{parts, Part};
         use viscera_simd::kernels as kn;
         let (lam, scratch) = (&mut self.lambdas, &mut self.scratch);
-        // Hybrid: the Gauss–Seidel colours, then the Jacobi pass over the rest; a
-        // backward sweep takes them in the opposite order, so that a forward sweep and
-        // a backward one make a palindrome (a symmetric sweep).
-        let parts = if backward {
-            [false, true]
-        } else {
-            [true, false]
-        };
-        for gauss_seidel in parts {
-            if gauss_seidel {
-                match (solver, kernels, bilateral) {
-                    (Solver::GaussSeidel, Kernels::Scalar, true) => {
-                        kn::project_distances(&mut st, &set, lam, &k, scratch, &mut sl);
-                    }
-                    (Solver::GaussSeidel, Kernels::Simd, true) => {
-                        kn::project_distances_x8(&mut st, &set, lam, &k, scratch, &mut sl);
-                    }
-                    (Solver::GaussSeidel, Kernels::Scalar, false) => {
-                        kn::project_strain_limits(&mut st, &set, lam, &k, scratch, &mut sl);
-                    }
-                    (Solver::GaussSeidel, Kernels::Simd, false) => {
-                        kn::project_strain_limits_x8(&mut st, &set, lam, &k, scratch, &mut sl);
-                    }
-                    (Solver::Jacobi, ..) => {}
-                    (Solver::Hybrid, Kernels::Scalar, true) => {
-                        let min = crate::HYBRID_MIN_COLOUR;
+        for part in parts(solver, backward).into_iter().flatten() {
+            match part {
+                Part::GaussSeidel { min_colour: min } => match (kernels, bilateral) {
+                    (Kernels::Scalar, true) => {
                         kn::project_distances_colours(
                             &mut st, &set, lam, &k, scratch, &mut sl, min,
                         );
                     }
-                    (Solver::Hybrid, Kernels::Simd, true) => {
-                        let min = crate::HYBRID_MIN_COLOUR;
+                    (Kernels::Simd, true) => {
                         kn::project_distances_colours_x8(
                             &mut st, &set, lam, &k, scratch, &mut sl, min,
                         );
                     }
-                    (Solver::Hybrid, Kernels::Scalar, false) => {
-                        let min = crate::HYBRID_MIN_COLOUR;
+                    (Kernels::Scalar, false) => {
                         kn::project_strain_limits_colours(
                             &mut st, &set, lam, &k, scratch, &mut sl, min,
                         );
                     }
-                    (Solver::Hybrid, Kernels::Simd, false) => {
-                        let min = crate::HYBRID_MIN_COLOUR;
+                    (Kernels::Simd, false) => {
                         kn::project_strain_limits_colours_x8(
                             &mut st, &set, lam, &k, scratch, &mut sl, min,
                         );
                     }
-                }
-            } else if solver != Solver::GaussSeidel {
-                let jp = &mut self.jacobi;
-                if !jp.is_for(solver) {
-                    let (colours, serial_from) = (set.colours, set.serial_from);
-                    let ranges = super::jacobi_ranges(solver, colours, serial_from, self.a.len());
-                    jp.plan =
-                        viscera_simd::JacobiPlan::edges(w.len(), &self.a, &self.b, w, &ranges);
-                    jp.made_for = Some(solver);
-                }
-                let (plan, js) = (&jp.plan, &mut jp.scratch);
-                use viscera_simd::jacobi as jc;
-                match (kernels, bilateral) {
-                    (Kernels::Scalar, true) => {
-                        jc::jacobi_distances(&mut st, &set, lam, &k, plan, js)
+                },
+                Part::Jacobi => {
+                    let jp = &mut self.jacobi;
+                    if !jp.is_for(solver) {
+                        let (colours, serial_from) = (set.colours, set.serial_from);
+                        let ranges =
+                            super::sweep::jacobi_ranges(solver, colours, serial_from, self.a.len());
+                        jp.plan =
+                            viscera_simd::JacobiPlan::edges(w.len(), &self.a, &self.b, w, &ranges);
+                        jp.made_for = Some(solver);
                     }
-                    (Kernels::Simd, true) => {
-                        jc::jacobi_distances_x8(&mut st, &set, lam, &k, plan, js)
-                    }
-                    (Kernels::Scalar, false) => {
-                        jc::jacobi_strain_limits(&mut st, &set, lam, &k, plan, js)
-                    }
-                    (Kernels::Simd, false) => {
-                        jc::jacobi_strain_limits_x8(&mut st, &set, lam, &k, plan, js)
+                    let (plan, js) = (&jp.plan, &mut jp.scratch);
+                    use viscera_simd::jacobi as jc;
+                    match (kernels, bilateral) {
+                        (Kernels::Scalar, true) => {
+                            jc::jacobi_distances(&mut st, &set, lam, &k, plan, js)
+                        }
+                        (Kernels::Simd, true) => {
+                            jc::jacobi_distances_x8(&mut st, &set, lam, &k, plan, js)
+                        }
+                        (Kernels::Scalar, false) => {
+                            jc::jacobi_strain_limits(&mut st, &set, lam, &k, plan, js)
+                        }
+                        (Kernels::Simd, false) => {
+                            jc::jacobi_strain_limits_x8(&mut st, &set, lam, &k, plan, js)
+                        }
                     }
                 }
             }

@@ -31,6 +31,7 @@
 //! moving its corners onto the rest shape throws them through it (a grasper swept
 //! through the liver at 10 m/s turned the gallbladder beside it inside out).
 
+use super::sweep::{Kernels, Solver};
 use super::SubstepCtx;
 use glam::{Mat3, Quat, Vec3};
 
@@ -74,7 +75,7 @@ pub struct TetVolumes {
     pub scratch: Vec<viscera_simd::TetOut>,
     /// First colour whose tets may share nodes (projected one at a time).
     pub serial_from: usize,
-    /// The Jacobi pass of [`crate::Solver::Jacobi`] and [`crate::Solver::Hybrid`]
+    /// The Jacobi pass of [`Solver::Jacobi`] and [`Solver::Hybrid`]
     /// (planned on first use).
     pub jacobi: super::JacobiPass,
     /// Rest positions of each tet's corners relative to its first corner (m).
@@ -203,10 +204,10 @@ impl TetVolumes {
         self.colours.len().saturating_sub(1)
     }
 
-    /// One sweep over all tets: for [`crate::Solver::GaussSeidel`] colour by colour
+    /// One sweep over all tets: for [`Solver::GaussSeidel`] colour by colour
     /// (an uncoloured set is swept one tet at a time in storage order); for
-    /// [`crate::Solver::Jacobi`] one Jacobi pass over every tet; for
-    /// [`crate::Solver::Hybrid`] the colours of at least [`crate::HYBRID_MIN_COLOUR`]
+    /// [`Solver::Jacobi`] one Jacobi pass over every tet; for
+    /// [`Solver::Hybrid`] the colours of at least [`super::HYBRID_MIN_COLOUR`]
     /// tets by Gauss–Seidel, then one Jacobi pass over the rest (see
     /// [`viscera_simd::jacobi`]). `w` holds the inverse masses of nodes `0..w.len()`.
     #[allow(clippy::too_many_arguments)]
@@ -217,8 +218,8 @@ impl TetVolumes {
         w: &[f32],
         ctx: &SubstepCtx,
         imp: &mut [Vec3],
-        kernels: crate::Kernels,
-        solver: crate::Solver,
+        kernels: Kernels,
+        solver: Solver,
     ) {
         if self.corner_w[0].len() != self.len() {
             self.copy_masses(w);
@@ -246,42 +247,38 @@ impl TetVolumes {
             imp: bytemuck::cast_slice_mut(imp),
         };
         let k = ctx.constants();
-        use crate::{Kernels, Solver};
+        use super::sweep::{parts, Part};
+        use viscera_simd::kernels as kn;
         let (lam, scratch) = (&mut self.lambdas, &mut self.scratch);
-        match (solver, kernels) {
-            (Solver::GaussSeidel, Kernels::Scalar) => {
-                viscera_simd::project_tets(&mut st, &set, lam, &k, scratch);
-            }
-            (Solver::GaussSeidel, Kernels::Simd) => {
-                viscera_simd::project_tets_x8(&mut st, &set, lam, &k, scratch);
-            }
-            (Solver::Jacobi, _) => {}
-            (Solver::Hybrid, Kernels::Scalar) => {
-                let min = crate::HYBRID_MIN_COLOUR;
-                viscera_simd::kernels::project_tets_colours(&mut st, &set, lam, &k, scratch, min);
-            }
-            (Solver::Hybrid, Kernels::Simd) => {
-                let min = crate::HYBRID_MIN_COLOUR;
-                viscera_simd::kernels::project_tets_colours_x8(
-                    &mut st, &set, lam, &k, scratch, min,
-                );
-            }
-        }
-        if solver != Solver::GaussSeidel {
-            let jp = &mut self.jacobi;
-            if !jp.is_for(solver) {
-                let (colours, serial_from) = (set.colours, set.serial_from);
-                let ranges = super::jacobi_ranges(solver, colours, serial_from, self.tets.len());
-                jp.plan = viscera_simd::JacobiPlan::tets(w.len(), &self.tets, w, &ranges);
-                jp.made_for = Some(solver);
-            }
-            let (plan, js) = (&jp.plan, &mut jp.scratch);
-            match kernels {
-                Kernels::Scalar => {
-                    viscera_simd::jacobi::jacobi_tets(&mut st, &set, lam, &k, plan, js)
-                }
-                Kernels::Simd => {
-                    viscera_simd::jacobi::jacobi_tets_x8(&mut st, &set, lam, &k, plan, js)
+        for part in parts(solver, false).into_iter().flatten() {
+            match part {
+                Part::GaussSeidel { min_colour: min } => match kernels {
+                    Kernels::Scalar => {
+                        kn::project_tets_colours(&mut st, &set, lam, &k, scratch, min)
+                    }
+                    Kernels::Simd => {
+                        kn::project_tets_colours_x8(&mut st, &set, lam, &k, scratch, min)
+                    }
+                },
+                Part::Jacobi => {
+                    let jp = &mut self.jacobi;
+                    if !jp.is_for(solver) {
+                        let (colours, serial_from) = (set.colours, set.serial_from);
+                        let ranges = super::sweep::jacobi_ranges(
+                            solver,
+                            colours,
+                            serial_from,
+                            self.tets.len(),
+                        );
+                        jp.plan = viscera_simd::JacobiPlan::tets(w.len(), &self.tets, w, &ranges);
+                        jp.made_for = Some(solver);
+                    }
+                    let (plan, js) = (&jp.plan, &mut jp.scratch);
+                    use viscera_simd::jacobi as jc;
+                    match kernels {
+                        Kernels::Scalar => jc::jacobi_tets(&mut st, &set, lam, &k, plan, js),
+                        Kernels::Simd => jc::jacobi_tets_x8(&mut st, &set, lam, &k, plan, js),
+                    }
                 }
             }
         }

@@ -39,49 +39,7 @@ pub enum SpringMode {
     Constraint,
 }
 
-/// How the projection sweeps solve the internal constraints (an island's spring
-/// constraints, strain limits and tet volumes; see [`crate::solver`], "Solver
-/// variants", for the maths). The coupling constraints (attachments, contacts, planes)
-/// are Gauss–Seidel in every variant, and a hollow organ's global surface volume is the
-/// same simultaneous update in every variant.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum Solver {
-    /// Coloured Gauss–Seidel: each colour's constraints see the corrections of the
-    /// colours before them (the overflow colour one constraint at a time).
-    #[default]
-    GaussSeidel,
-    /// Jacobi with averaging: every constraint of a kind's pass is solved from the
-    /// positions at the pass's start (with each node's mass split among the pass's
-    /// constraints that touch it), and each node moves by the mean of its corrections.
-    Jacobi,
-    /// Gauss–Seidel over the colours of at least [`HYBRID_MIN_COLOUR`] constraints, then
-    /// one Jacobi pass over the shorter colours and the overflow colour of the kind.
-    Hybrid,
-}
-
-/// The shortest colour [`Solver::Hybrid`] projects by Gauss–Seidel: 32 constraints,
-/// four full chunks of eight lanes. A shorter colour keeps the lanes of at most three
-/// chunks busy, costs a loop, a gather and a write-back per chunk for little work,
-/// and lies far under the length a colour needs to be spread over threads
-/// ([`viscera_simd::PARALLEL_COLOUR`]); greedy colouring leaves such colours, and the
-/// overflow colour (projected one constraint at a time by Gauss–Seidel), at the end of
-/// the order. Gathered into one Jacobi pass they fill whole chunks, need no ordering
-/// and can be split across threads when there are many.
-pub const HYBRID_MIN_COLOUR: usize = 32;
-
-/// Which implementation of the hot kernels the step uses.
-///
-/// Both walk the constraints in the same (coloured) order with the same arithmetic,
-/// so they give bit-identical results; the scalar path is the reference the SIMD
-/// path is tested against.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum Kernels {
-    /// One element at a time.
-    Scalar,
-    /// Eight elements per instruction (`wide::f32x8`).
-    #[default]
-    Simd,
-}
+pub use crate::constraints::sweep::{Kernels, Solver, HYBRID_MIN_COLOUR};
 
 /// How a frame is advanced.
 #[derive(Clone, Copy, Debug, PartialEq)]
