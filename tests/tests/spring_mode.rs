@@ -730,7 +730,8 @@ fn subnormal_spring_in_constraint_mode_is_a_free_mass() {
 /// lower than its static sag (8 to 23 times; the sweeps do not carry the load up), so its
 /// stretch, counted as `C²/2α`, is far more energy than gravity gave it: counted that
 /// way the check rolled the chain back in 598 of its 600 frames and it never moved.
-/// Counted as `α F²/2` with `F = λ/Δt²`, no frame faults and the chain settles.
+/// Counted as the smaller of that and `α F²/2` with `F = λ/Δt²`, no frame faults and
+/// the chain settles.
 #[test]
 fn the_energy_check_lets_an_unconverged_chain_settle() {
     for iterations in [1, 2, 3] {

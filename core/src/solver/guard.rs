@@ -47,26 +47,26 @@
 //! does work on is also watched for energy it makes itself. Its mechanical energy
 //!
 //! ```text
-//! E = ½ Σ m v² + Σ U_law(e) + ½ Σ k_m (e − q)² + Σ min(C² / 2α, α F_c² / 2)  −  Σ (m g + F) · x
+//! E = ½ Σ m v² + Σ U_law(e) + ½ Σ k_m (e − q)² + Σ C² / 2α  −  Σ (m g + F) · x
 //! ```
 //!
 //! (kinetic; the springs' law integrated, `k1 e⁴/4` up to the knee `e*` and the
 //! linear branch past it; the Maxwell branches; the compliant constraints, tet and
-//! surface volumes, strain limits past their band and attachments, each the smaller
-//! of `C² / 2α` and `α F_c² / 2`, with `F_c = λ/Δt²` the force its multiplier exerted
-//! in the last substep; gravity and the constant loads as potentials) is taken in
-//! `f64` when its quiet stretch begins, `E_ref`, and after every frame of it. With the
-//! springs in the projection ([`crate::SpringMode::Constraint`]) each spring counts
-//! the smaller of its law's (and Maxwell branch's) energy and its constraint's
-//! `α F_c² / 2`. A converged constraint has `C = −α F_c`, and the two agree. Sweeps
-//! that have not converged make them differ either way: a stretch they left behind
-//! is counted by `C² / 2α` as energy although no force of that size acted (a chain of
-//! stiff spring constraints at one sweep hangs 23 times lower than its static sag,
-//! and counted so the check rolled it back in 598 of 600 frames), while a multiplier
-//! caught mid-oscillation between sweeps can exert a force its spring's stretch does
-//! not hold (counted so, a beam of cubic spring constraints at four sweeps was
-//! rolled back in 53 of 60 frames). Neither is energy the island made; a runaway grows
-//! both, and its kinetic energy with them. The island fails when
+//! surface volumes, strain limits past their band and attachments, each `C²/2α`;
+//! gravity and the constant loads as potentials) is taken in `f64` when its quiet
+//! stretch begins, `E_ref`, and after every frame of it. With the springs in the
+//! projection ([`crate::SpringMode::Constraint`]) each spring counts the smaller of its
+//! law's (and Maxwell branch's) energy and its constraint's `α F_c² / 2`, with
+//! `F_c = λ/Δt²` the force its multiplier exerted in the last substep. A converged
+//! constraint has `C = −α F_c`, and the two agree; unconverged sweeps make them differ
+//! either way. A chain of stiff spring constraints at one sweep hangs 23 times lower
+//! than its static sag, and counted by its stretch alone the check rolled it back in
+//! 598 of 600 frames; a multiplier caught mid-oscillation between sweeps can exert a
+//! force its spring's stretch does not hold (counted by the force alone, a beam of
+//! cubic spring constraints at four sweeps was rolled back in 53 of 60 frames). The
+//! other constraints keep `C²/2α`: counted the same way, the smaller of the two let a
+//! solid's tet volumes at one sweep drift 5 % unreported (property 4a on fresh seeds),
+//! which their stretch catches. The island fails when
 //!
 //! ```text
 //! E − E_ref > (G − 1) S + ½ Σ m v_f²,    S = max(E_ref − Φ_ref, max |Φ − Φ_ref|)
@@ -466,8 +466,8 @@ impl System {
             e.floor += 0.5 * m * vf2;
         }
         let len = |a: u32, b: u32| (x[b as usize].as_dvec3() - x[a as usize].as_dvec3()).length();
-        // A compliant constraint holds the smaller of its stretch's energy and the
-        // energy of the force it last exerted, `F = λ / Δt²` (see the module docs).
+        // A spring constraint holds the smaller of its spring's energy and the energy
+        // of the force it last exerted, `F = λ / Δt²` (see the module docs).
         let h2 = f64::from(self.lambda_dt).powi(2);
         let stored = |stretch: f64, alpha: f32, lambda: f32| {
             if h2 > 0.0 {
@@ -512,7 +512,7 @@ impl System {
             let over = l - (1.0 + f64::from(sl.max_stretch[s])) * l0;
             let under = (1.0 - f64::from(sl.max_compression[s])) * l0 - l;
             let c = over.max(under).max(0.0);
-            e.free += stored(c * c / (2.0 * alpha), sl.compliances[s], sl.lambdas[s]);
+            e.free += c * c / (2.0 * alpha);
         }
         let tv = &isl.tet_volumes;
         for t in 0..tv.tets.len() {
@@ -523,7 +523,7 @@ impl System {
             let [a, b, c, d] = tv.tets[t].map(|i| x[i as usize].as_dvec3());
             let v6 = (b - a).cross(c - a).dot(d - a);
             let cv = v6 - f64::from(tv.rest_6v[t]);
-            e.free += stored(cv * cv / (2.0 * alpha), tv.compliances[t], tv.lambdas[t]);
+            e.free += cv * cv / (2.0 * alpha);
         }
         let sv = &isl.surface_volumes;
         for c in 0..sv.len() {
@@ -532,7 +532,7 @@ impl System {
                 continue;
             }
             let cv = sv.sum_6v(c, x) - f64::from(sv.pressures[c]) * f64::from(sv.rest_6v[c]);
-            e.free += stored(cv * cv / (2.0 * alpha), sv.compliances[c], sv.lambdas[c]);
+            e.free += cv * cv / (2.0 * alpha);
         }
         let at = &self.attachments;
         for a in 0..at.nodes.len() {
@@ -542,7 +542,7 @@ impl System {
                 continue;
             }
             let c = (n.positions[i].as_dvec3() - at.targets[a].as_dvec3()).length();
-            e.free += stored(c * c / (2.0 * alpha), at.compliances[a], at.lambdas[a]);
+            e.free += c * c / (2.0 * alpha);
         }
         e
     }
