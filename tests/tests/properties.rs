@@ -1302,6 +1302,19 @@ fn body_builder(shape: &Shape, m: &Material, settings: SolverSettings, pin: bool
     s
 }
 
+/// Property 3b's bound on a body at rest (m/s): `16 u / Δt`, with `u` the f32 spacing
+/// at the largest coordinate and `Δt` the world's substep, the velocity resolution of
+/// one position difference over a substep, sixteen times over.
+fn rest_speed_limit(world: &World) -> f32 {
+    let u = world
+        .positions()
+        .iter()
+        .map(|p| p.abs().max_element())
+        .fold(0.0f32, f32::max)
+        * f32::EPSILON;
+    16.0 * u / world.settings().substep_dt()
+}
+
 /// f32 resolution of the kinetic energy (J): `Σ m (u_i / Δt)²` with `u_i` the f32
 /// spacing at node `i`'s position. A velocity is a position difference over a
 /// substep, so it is known to about `u / Δt`; this is the energy noise one substep can
@@ -1432,13 +1445,7 @@ fn prop_rest_stays_at_rest() {
             let Some((mut world, m, _)) = stable_world(&build, &m, 1.0, true) else {
                 return Ok(false);
             };
-            let u = world
-                .positions()
-                .iter()
-                .map(|p| p.abs().max_element())
-                .fold(0.0f32, f32::max)
-                * f32::EPSILON;
-            let limit = 16.0 * u / s.substep_dt();
+            let limit = rest_speed_limit(&world);
             for f in 0..30 {
                 world.step();
                 let v = world
@@ -2408,13 +2415,7 @@ fn constraint_mode_sac_stays_at_rest() {
     };
     let (mut world, _) = body_builder(&shape, &m, s, true).build().expect("valid");
     world.set_energy_guard(None).expect("off");
-    let u = world
-        .positions()
-        .iter()
-        .map(|p| p.abs().max_element())
-        .fold(0.0f32, f32::max)
-        * f32::EPSILON;
-    let limit = 16.0 * u / s.substep_dt();
+    let limit = rest_speed_limit(&world);
     let mut speed = 0.0f32;
     for _ in 0..600 {
         world.step();
@@ -2432,38 +2433,15 @@ fn constraint_mode_sac_stays_at_rest() {
 /// on the far corner for 2 s, released 1 s) with the soft-tissue material less its
 /// strain limits, at `substeps` a frame: its end positions.
 fn volume_box_end(substeps: u32) -> Vec<Vec3> {
-    let mesh = box_tets(Vec3::ZERO, Vec3::new(0.06, 0.04, 0.04), [6, 4, 4]);
-    let pinned: Vec<u32> = (0..mesh.positions.len() as u32)
-        .filter(|&i| mesh.positions[i as usize].x < 1e-4)
-        .collect();
-    let far = (0..mesh.positions.len() as u32)
-        .max_by(|&i, &j| {
-            let (p, q) = (mesh.positions[i as usize], mesh.positions[j as usize]);
-            (p.x + p.y + p.z).total_cmp(&(q.x + q.y + q.z))
-        })
-        .expect("nodes");
     let m = Material {
         strain_limit: None,
         ..Material::soft_tissue()
     };
-    let mut scene = SceneBuilder::new();
-    let body = scene.solid("box", &mesh, &m);
-    scene.pin(body, &pinned);
-    scene.settings(SolverSettings {
-        gravity: Vec3::ZERO,
+    let s = SolverSettings {
         substeps,
         ..SolverSettings::default()
-    });
-    let (mut w, _) = scene.build().expect("valid");
-    for k in 0..180 {
-        let f = if k < 120 {
-            Vec3::new(0.0, 0.0, -0.02)
-        } else {
-            Vec3::ZERO
-        };
-        w.set_external_force(viscera::NodeId(far), f).expect("node");
-        w.step();
-    }
+    };
+    let w = viscera::experiments::stress::pulled_and_released(m, s, 1.0).expect("valid");
     assert_eq!(w.fault_count(), 0);
     w.positions().to_vec()
 }

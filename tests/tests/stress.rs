@@ -3,13 +3,11 @@
 //! outcome consistent with those rules and with what the run recorded, the three
 //! models under one substep policy, and the outcomes `STABILITY.md` quotes.
 
-use glam::Vec3;
 use viscera::experiments::stress::{
-    classify, reference_spread, run_case, CaseResult, Model, Outcome, RunRecord, CASES,
-    REFERENCE_SUBSTEP, RETURN_TOLERANCE,
+    classify, pulled_and_released, reference_spread, run_case, CaseResult, Model, Outcome,
+    RunRecord, CASES, REFERENCE_SUBSTEP, RETURN_TOLERANCE,
 };
-use viscera::geometry::procedural::box_tets;
-use viscera::{Material, NodeId, SceneBuilder, SolverSettings};
+use viscera::{Material, SolverSettings};
 
 /// A record of `n` frames, `hostile` of them hostile, faulted at the given frames
 /// (1-based), with a sane end state.
@@ -204,34 +202,8 @@ fn the_converged_reference_is_converged() {
 /// The ordinary box of the cases (6 × 4 × 4 cm, pinned at `x = 0`, 0.02 N down on the
 /// far corner for 2 s, then released), its largest node distance from rest `seconds`
 /// after the release.
-fn released_box_distance(material: Material, seconds: usize) -> f32 {
-    let mesh = box_tets(Vec3::ZERO, Vec3::new(0.06, 0.04, 0.04), [6, 4, 4]);
-    let pinned: Vec<u32> = (0..mesh.positions.len() as u32)
-        .filter(|&i| mesh.positions[i as usize].x < 1e-4)
-        .collect();
-    let far = (0..mesh.positions.len() as u32)
-        .max_by(|&i, &j| {
-            let (p, q) = (mesh.positions[i as usize], mesh.positions[j as usize]);
-            (p.x + p.y + p.z).total_cmp(&(q.x + q.y + q.z))
-        })
-        .expect("nodes");
-    let mut scene = SceneBuilder::new();
-    let body = scene.solid("box", &mesh, &material);
-    scene.pin(body, &pinned);
-    scene.settings(SolverSettings {
-        gravity: Vec3::ZERO,
-        ..SolverSettings::default()
-    });
-    let (mut w, _) = scene.build().expect("valid");
-    for k in 0..120 + 60 * seconds {
-        let f = if k < 120 {
-            Vec3::new(0.0, 0.0, -0.02)
-        } else {
-            Vec3::ZERO
-        };
-        w.set_external_force(NodeId(far), f).expect("node");
-        w.step();
-    }
+fn released_box_distance(material: Material, seconds: f32) -> f32 {
+    let w = pulled_and_released(material, SolverSettings::default(), seconds).expect("valid");
     let rest = &w.nodes().rest_positions;
     w.positions()
         .iter()
@@ -248,9 +220,9 @@ fn the_cubic_box_creeps_back_where_the_linear_one_returns() {
     // within the 2 % rule a second after release.
     let r = run_case("ordinary", Model::Method);
     let soft = Material::soft_tissue();
-    let cubic = released_box_distance(soft, 1);
-    let later = released_box_distance(soft, 30);
-    let linear = released_box_distance(Material { k1: 0.0, ..soft }, 1);
+    let cubic = released_box_distance(soft, 1.0);
+    let later = released_box_distance(soft, 30.0);
+    let linear = released_box_distance(Material { k1: 0.0, ..soft }, 1.0);
     println!(
         "after release: cubic {:.2} mm (1 s), {:.2} mm (30 s); linear {:.4} mm (1 s) from rest (2 % rule: {:.2} mm)",
         cubic * 1e3,

@@ -271,6 +271,27 @@ fn box_mesh() -> (TetMesh, Vec<u32>, u32) {
     (mesh, pinned, far)
 }
 
+/// The ordinary case's load history on the box of the cases with `material` at
+/// `settings` (gravity off): the box pulled by [`PULL`] on its far corner for 2 s, then
+/// released for `release_seconds` (whole frames of `settings.frame_dt`). Returns the
+/// world at the end, its faults included, or the builder's refusal.
+///
+/// # Errors
+/// Where the builder refuses the material or the settings.
+pub fn pulled_and_released(
+    material: Material,
+    settings: SolverSettings,
+    release_seconds: f32,
+) -> Result<World, String> {
+    let hostile = (2.0 / settings.frame_dt).round() as usize;
+    let mut p = box_plan(Model::Method, material, settings, |_, _, _| {}, hostile)?;
+    p.release_frames = (release_seconds / settings.frame_dt).round() as usize;
+    for k in 0..p.hostile_frames + p.release_frames {
+        p.advance(k);
+    }
+    Ok(p.world)
+}
+
 fn for_model(m: Material, model: Model) -> Material {
     match model {
         Model::Method | Model::MethodConstraint => m,
@@ -317,6 +338,19 @@ enum Reference {
     Undisturbed,
 }
 
+impl Plan {
+    /// Step frame `k` (from 0) of the plan: the hostile input before each hostile
+    /// frame, the release before the first frame after them.
+    fn advance(&mut self, k: usize) {
+        if k < self.hostile_frames {
+            (self.drive)(&mut self.world, k);
+        } else if k == self.hostile_frames {
+            (self.release)(&mut self.world);
+        }
+        self.world.step();
+    }
+}
+
 fn built(scene: &SceneBuilder) -> Result<World, String> {
     scene
         .build()
@@ -326,7 +360,7 @@ fn built(scene: &SceneBuilder) -> Result<World, String> {
 
 /// The ordinary load of the box cases: 0.02 N downward on the far corner during the
 /// hostile phase, taken away for the release.
-const PULL: Vec3 = Vec3::new(0.0, 0.0, -0.02);
+pub const PULL: Vec3 = Vec3::new(0.0, 0.0, -0.02);
 
 fn pulled(world: World, far: u32, hostile_frames: usize, release_frames: usize) -> Plan {
     Plan {
@@ -709,12 +743,7 @@ fn run_inner(name: &'static str, model: Model) -> CaseResult {
     let mut widest = (0.0_f32, 0, 0);
     let frames = p.hostile_frames + p.release_frames;
     for k in 0..frames {
-        if k < p.hostile_frames {
-            (p.drive)(&mut p.world, k);
-        } else if k == p.hostile_frames {
-            (p.release)(&mut p.world);
-        }
-        p.world.step();
+        p.advance(k);
         most_substeps = most_substeps.max(p.world.last_substeps());
         record.faulted.push(!p.world.faults().is_empty());
         if first_fault.is_none() {
@@ -821,12 +850,7 @@ fn converged_at(
         })
         .map_err(|e| e.to_string())?;
     for k in 0..frames {
-        if k < p.hostile_frames {
-            (p.drive)(&mut p.world, k);
-        } else if k == p.hostile_frames {
-            (p.release)(&mut p.world);
-        }
-        p.world.step();
+        p.advance(k);
     }
     if p.world.fault_count() > 0 {
         return Err(format!(
