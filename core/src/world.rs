@@ -199,65 +199,7 @@ pub struct Violations {
     pub plane: f32,
 }
 
-/// Where the explicit spring pass stands against its stability bound (ratios; above 1
-/// means past the bound, where the spring pass alone would diverge and the constraints
-/// have to hold the body). The bound is the one of [`crate::solver::bound`]: per node,
-/// `h_i < 2 (1 + p_i)` with `h_i` the Gershgorin row of `Δt² W^½ K W^½` and `p_i`
-/// what the node damping and the dashpots leave of the velocity before the kick.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Stability {
-    /// `max_i h_i / (2 (1 + p_i))` with each spring at its slope at the current state
-    /// (plus `k_m`) and its tension across it.
-    pub elastic: f32,
-    /// The same with every spring at the largest slope of its law (`k2 + k_m`): where
-    /// the scene stands once its springs reach their linear range.
-    pub elastic_worst: f32,
-    /// `max_i c_e,i / (1 + q0_i q_d,i)`: the dashpots that stay explicit in the
-    /// current mode (all in `Explicit`, none in `Implicit`, those at nodes inside
-    /// [`crate::solver::dashpot::AUTO_LIMIT`] in `Auto`) against their own bound.
-    pub dashpot: f32,
-}
-
-impl Stability {
-    /// Warnings for ratios above 1.
-    #[must_use]
-    pub fn warnings(&self) -> Vec<String> {
-        let mut w = Vec::new();
-        if self.elastic_worst > 1.0 {
-            w.push(format!(
-                "springs in their linear range would be {:.2}x past the explicit stability bound (dt^2 lambda_max(M^-1 K) < 2 (1 + p), p what the damping leaves of the velocity; {:.2}x at the current state): adaptive substepping will split such frames (settings.max_substeps), or raise substeps",
-                self.elastic_worst, self.elastic
-            ));
-        }
-        if self.dashpot > 1.0 {
-            w.push(format!(
-                "explicit spring dashpots are {:.2}x past their stability bound (dt max_i sum b1 (wi + sqrt(wi wj)) < 1 + q): raise substeps or use dashpot = \"auto\"",
-                self.dashpot
-            ));
-        }
-        w
-    }
-}
-
-/// When an island at rest falls asleep (see [`World::set_sleeping`]).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct SleepParams {
-    /// Every movable node slower than this (m/s)…
-    pub speed: f32,
-    /// …for this many frames in a row, with no kinematic node moving and no contact
-    /// with another awake island, and the island sleeps.
-    pub frames: u32,
-}
-
-impl Default for SleepParams {
-    /// 0.1 mm/s for half a second at 60 frames per second.
-    fn default() -> Self {
-        Self {
-            speed: 1e-4,
-            frames: 30,
-        }
-    }
-}
+pub use crate::solver::{SleepParams, Stability};
 
 /// A built scene: the arenas, the bodies and the settings.
 #[derive(Clone, Debug)]
@@ -269,12 +211,8 @@ pub struct World {
     time: f64,
     frame: u64,
     sleep: Option<SleepParams>,
-    /// Fault containment: the frame's starting state, the last frame's faults, the
-    /// count so far, the rest positions' bounding-box diagonal (m) and an override of
-    /// the speed bound.
-    snapshot: crate::solver::guard::Snapshot,
-    /// Per-node row sums of the stability bound (reused).
-    bound_rows: crate::solver::bound::BoundRows,
+    /// Fault containment: the last frame's faults, the count so far, the rest
+    /// positions' bounding-box diagonal (m) and an override of the speed bound.
     /// Substeps the last frame took (adaptive substepping may raise them).
     last_substeps: u32,
     /// Substeps of the last frame that was stepped (the one whose last substep
@@ -322,8 +260,6 @@ impl World {
             time: 0.0,
             frame: 0,
             sleep: None,
-            snapshot: crate::solver::guard::Snapshot::default(),
-            bound_rows: crate::solver::bound::BoundRows::default(),
             last_substeps: 0,
             recorded_substeps: settings.substeps.max(1),
             recorded_frame_dt: settings.frame_dt,
@@ -434,84 +370,20 @@ impl World {
         self.time += f64::from(self.settings.frame_dt);
         self.frame += 1;
         self.faults.clear();
-        if self.sys.all_asleep() {
-            self.sys.collision_seconds = 0.0;
-            self.last_substeps = 0;
-            return;
+        let guards = crate::solver::FrameGuards {
+            speed_bound: self.fault_speed(),
+            energy_growth: self.energy_growth,
+            sleep: self.sleep,
+        };
+        let report = self
+            .sys
+            .advance(&self.settings, guards, self.frame, &mut self.faults);
+        self.last_substeps = report.substeps;
+        if report.substeps > 0 {
+            self.recorded_substeps = report.substeps;
+            self.recorded_frame_dt = self.settings.frame_dt;
         }
-        self.sys.snapshot(&mut self.snapshot);
-        let mut run = self.settings;
-        if self.settings.max_substeps > self.settings.substeps && self.sys.plan.springs {
-            run.substeps = self.substeps_needed();
-        }
-        self.last_substeps = run.substeps;
-        self.recorded_substeps = run.substeps.max(1);
-        self.recorded_frame_dt = run.frame_dt;
-        let gravity = self.settings.gravity;
-        if self.energy_growth.is_some() {
-            let mut watch = std::mem::take(&mut self.sys.energy);
-            watch.before_frame(&self.sys, gravity);
-            self.sys.energy = watch;
-        }
-        self.sys.step(&run);
-        let mut watch = std::mem::take(&mut self.sys.energy);
-        match self.energy_growth {
-            Some(g) => watch.check(&self.sys, gravity, f64::from(g)),
-            None => watch.verdicts.clear(),
-        }
-        let bound = self.fault_speed();
-        let restored = self.sys.contain(
-            &self.snapshot,
-            bound,
-            self.frame,
-            &watch.verdicts,
-            &mut self.faults,
-        );
-        self.sys.energy = watch;
-        self.fault_count += restored as u64;
-        if let Some(p) = self.sleep {
-            self.sleep_pass(p);
-        }
-    }
-
-    /// After a step: count the frames each contact group has been at rest, and put
-    /// the groups at rest long enough to sleep, each as a whole.
-    fn sleep_pass(&mut self, p: SleepParams) {
-        let n = self.sys.islands.len();
-        for k in 0..n {
-            let rest = !self.sys.islands[k].asleep && self.island_at_rest(k, p.speed);
-            let isl = &mut self.sys.islands[k];
-            isl.rest = rest;
-            isl.group_rest = true;
-            isl.group_ready = true;
-        }
-        let isl = &mut self.sys.islands;
-        for k in 0..n {
-            if !isl[k].asleep && !isl[k].rest {
-                let g = isl[k].group as usize;
-                isl[g].group_rest = false;
-            }
-        }
-        for k in 0..n {
-            if isl[k].asleep {
-                continue;
-            }
-            let g = isl[k].group as usize;
-            if isl[g].group_rest {
-                isl[k].still_frames = isl[k].still_frames.saturating_add(1);
-            } else {
-                isl[k].still_frames = 0;
-            }
-            if isl[k].still_frames < p.frames {
-                isl[g].group_ready = false;
-            }
-        }
-        for k in 0..n {
-            let g = self.sys.islands[k].group as usize;
-            if !self.sys.islands[k].asleep && self.sys.islands[g].group_ready {
-                self.sys.set_island_asleep(k, true);
-            }
-        }
+        self.fault_count += report.restored as u64;
     }
 
     /// Substeps the last frame took: `settings().substeps`, or more where adaptive
@@ -579,30 +451,6 @@ impl World {
     /// Wake the island of world node `i`.
     fn wake_node(&mut self, i: usize) {
         self.sys.wake_node(i);
-    }
-
-    /// Island `k`: no movable node faster than `speed`, no kinematic node of it moved
-    /// in the last frame, no Maxwell branch.
-    fn island_at_rest(&self, k: usize, speed: f32) -> bool {
-        let sys = &self.sys;
-        let isl = &sys.islands[k];
-        if isl.plan.maxwell {
-            return false;
-        }
-        let r = isl.nodes();
-        let moved = sys
-            .kinematic_nodes
-            .iter()
-            .zip(sys.kinematic_start.iter().zip(&sys.kinematic_targets))
-            .any(|(&i, (a, b))| r.contains(&(i as usize)) && a != b);
-        if moved {
-            return false;
-        }
-        let s2 = speed * speed;
-        sys.nodes.velocities[r.clone()]
-            .iter()
-            .zip(&sys.nodes.inv_masses[r])
-            .all(|(v, &w)| w <= 0.0 || v.length_squared() <= s2)
     }
 
     /// Simulated time (s).
@@ -784,16 +632,7 @@ impl World {
         if self.sys.nodes.external_forces[i] != force {
             self.wake_node(i);
         }
-        self.sys.nodes.external_forces[i] = force;
-        // A non-zero force switches the stage on without a scan (setting many nodes'
-        // forces is then linear, not quadratic); only a zero one may switch it off.
-        self.sys.plan.external_forces = force != Vec3::ZERO
-            || self
-                .sys
-                .nodes
-                .external_forces
-                .iter()
-                .any(|f| *f != Vec3::ZERO);
+        self.sys.set_external_force(i, force);
         Ok(())
     }
 
@@ -841,14 +680,7 @@ impl World {
         if self.sys.attachments.active[k] != active {
             self.wake_node(self.sys.attachments.nodes[k] as usize);
         }
-        let a = &mut self.sys.attachments;
-        a.active[k] = active;
-        a.lambdas[k] = 0.0;
-        if active {
-            // Start from where the target is now, with no jump from an old frame.
-            a.start_targets[k] = a.targets[k];
-        }
-        self.sys.plan.attachments = a.active.iter().any(|&x| x);
+        self.sys.set_attachment_active(k, active);
         Ok(())
     }
 
@@ -930,7 +762,7 @@ impl World {
         if changed || grasped {
             wake_held(sys, tool);
         }
-        sys.plan.attachments = sys.attachments.active.iter().any(|&a| a);
+        sys.refresh_attachment_flag();
         Ok(())
     }
 
@@ -1197,65 +1029,13 @@ impl World {
         }
     }
 
-    /// The fewest substeps per frame, from `settings.substeps` up to
-    /// `settings.max_substeps`, at which the explicit springs stay inside their
-    /// stability bound at the current state (see [`crate::solver::bound`]).
-    fn substeps_needed(&mut self) -> u32 {
-        let st = self.settings;
-        if st.spring_mode == crate::SpringMode::Constraint {
-            return st.substeps;
-        }
-        let n = &self.sys.nodes;
-        crate::solver::bound::substeps_needed(
-            &self.sys.islands,
-            &n.positions,
-            &n.inv_masses,
-            &n.damping,
-            st.frame_dt,
-            st.substeps,
-            st.max_substeps,
-            st.dashpot,
-            &mut self.bound_rows,
-        )
-    }
-
     /// Where the spring pass stands against its explicit stability bound at the
     /// current settings and state, with damping as the step applies it (see
     /// [`crate::solver::bound`]; in [`crate::SpringMode::Constraint`] only the
     /// Maxwell branches are explicit forces, so only they count).
     #[must_use]
     pub fn stability(&self) -> Stability {
-        use crate::solver::bound::{BoundRows, Slope};
-        let dt = self.settings.substep_dt();
-        let mode = self.settings.dashpot;
-        let mut s = Stability::default();
-        let constraint = self.settings.spring_mode == crate::SpringMode::Constraint;
-        let mut rows = BoundRows::default();
-        let n = &self.sys.nodes;
-        for isl in &self.sys.islands {
-            if isl.springs.is_empty() {
-                continue;
-            }
-            let r = isl.nodes();
-            let (x, w, b0) = (
-                &n.positions[r.clone()],
-                &n.inv_masses[r.clone()],
-                &n.damping[r],
-            );
-            let (now, worst) = if constraint {
-                (Slope::MaxwellOnly, Slope::MaxwellOnly)
-            } else {
-                (Slope::Current, Slope::Worst)
-            };
-            rows.fill(isl, x, w, b0, now);
-            let a = rows.ratio(isl, w, dt, mode);
-            rows.fill(isl, x, w, b0, worst);
-            let b = rows.ratio(isl, w, dt, mode);
-            s.elastic = s.elastic.max(a.elastic);
-            s.dashpot = s.dashpot.max(a.dashpot);
-            s.elastic_worst = s.elastic_worst.max(b.elastic);
-        }
-        s
+        self.sys.stability(&self.settings)
     }
 }
 

@@ -63,7 +63,8 @@
 //! that substep length ([`super::Dashpot`]).
 
 use super::dashpot::AUTO_LIMIT;
-use super::{Dashpot, Island};
+use super::system::System;
+use super::{Dashpot, Island, SolverSettings};
 use glam::Vec3;
 
 /// Per-node row sums that do not depend on the substep length (reused scratch).
@@ -277,4 +278,104 @@ pub fn substeps_needed(
         needed = hi;
     }
     needed
+}
+
+/// Where the explicit spring pass stands against its stability bound (ratios; above 1
+/// means past the bound, where the spring pass alone would diverge and the constraints
+/// have to hold the body). The bound is the one of the module docs: per node,
+/// `h_i < 2 (1 + p_i)` with `h_i` the Gershgorin row of `Δt² W^½ K W^½` and `p_i`
+/// what the node damping and the dashpots leave of the velocity before the kick.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Stability {
+    /// `max_i h_i / (2 (1 + p_i))` with each spring at its slope at the current state
+    /// (plus `k_m`) and its tension across it.
+    pub elastic: f32,
+    /// The same with every spring at the largest slope of its law (`k2 + k_m`): where
+    /// the scene stands once its springs reach their linear range.
+    pub elastic_worst: f32,
+    /// `max_i c_e,i / (1 + q0_i q_d,i)`: the dashpots that stay explicit in the
+    /// current mode (all in `Explicit`, none in `Implicit`, those at nodes inside
+    /// [`AUTO_LIMIT`] in `Auto`) against their own bound.
+    pub dashpot: f32,
+}
+
+impl Stability {
+    /// Warnings for ratios above 1.
+    #[must_use]
+    pub fn warnings(&self) -> Vec<String> {
+        let mut w = Vec::new();
+        if self.elastic_worst > 1.0 {
+            w.push(format!(
+                "springs in their linear range would be {:.2}x past the explicit stability bound (dt^2 lambda_max(M^-1 K) < 2 (1 + p), p what the damping leaves of the velocity; {:.2}x at the current state): adaptive substepping will split such frames (settings.max_substeps), or raise substeps",
+                self.elastic_worst, self.elastic
+            ));
+        }
+        if self.dashpot > 1.0 {
+            w.push(format!(
+                "explicit spring dashpots are {:.2}x past their stability bound (dt max_i sum b1 (wi + sqrt(wi wj)) < 1 + q): raise substeps or use dashpot = \"auto\"",
+                self.dashpot
+            ));
+        }
+        w
+    }
+}
+
+impl System {
+    /// The substeps the coming frame takes under `settings`: `settings.substeps`, or,
+    /// with adaptive substepping on (`max_substeps > substeps`) and an integrator
+    /// whose springs are explicit, the fewest from there up to `max_substeps` at which
+    /// the springs stay inside the bound at the current state ([`substeps_needed`]).
+    pub fn substeps_needed(&mut self, settings: &SolverSettings) -> u32 {
+        let st = settings;
+        let (_, _, adaptive) = super::integrator::explicit_slopes(st.spring_mode);
+        if !(st.max_substeps > st.substeps && self.plan.springs && adaptive) {
+            return st.substeps;
+        }
+        let n = &self.nodes;
+        substeps_needed(
+            &self.islands,
+            &n.positions,
+            &n.inv_masses,
+            &n.damping,
+            st.frame_dt,
+            st.substeps,
+            st.max_substeps,
+            st.dashpot,
+            &mut self.bound_rows,
+        )
+    }
+
+    /// Where the spring pass stands against its explicit stability bound under
+    /// `settings` at the current state, with damping as the step applies it (in
+    /// [`super::SpringMode::Constraint`] only the Maxwell branches are explicit
+    /// forces, so only they count). The rows are the same [`BoundRows::fill`] that
+    /// adaptive substepping uses.
+    #[must_use]
+    pub fn stability(&self, settings: &SolverSettings) -> Stability {
+        let dt = settings.substep_dt();
+        let mode = settings.dashpot;
+        let (now, worst, _) = super::integrator::explicit_slopes(settings.spring_mode);
+        let mut s = Stability::default();
+        let mut rows = BoundRows::default();
+        let n = &self.nodes;
+        for isl in &self.islands {
+            if isl.springs.is_empty() {
+                continue;
+            }
+            let r = isl.nodes();
+            let (x, w, b0) = (
+                &n.positions[r.clone()],
+                &n.inv_masses[r.clone()],
+                &n.damping[r],
+            );
+            rows.fill(isl, x, w, b0, now);
+            let a = rows.ratio(isl, w, dt, mode);
+            rows.fill(isl, x, w, b0, worst);
+            let b = rows.ratio(isl, w, dt, mode);
+            s.elastic = s.elastic.max(a.elastic);
+            s.dashpot = s.dashpot.max(a.dashpot);
+            s.elastic_worst = s.elastic_worst.max(b.elastic);
+        }
+        s
+    }
 }

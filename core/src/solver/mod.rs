@@ -1,9 +1,24 @@
-//! The solver: settings, the step plan and the step itself.
+//! The solver: settings, the state it advances, and one frame stage by stage.
 //!
 //! The state the solver advances is a [`System`]: the node arena, split into
 //! [`Island`]s that each hold their springs and internal constraints, and the arenas
-//! of what couples islands (attachments, planes, contacts). A [`StepPlan`] records which stages the system needs, so a
-//! stage a scene does not use is never entered.
+//! of what couples islands (attachments, planes, contacts). A [`StepPlan`] records
+//! which stages the system needs, so a stage a scene does not use is never entered.
+//!
+//! Each concept has its own file:
+//!
+//! | file | what it holds |
+//! |---|---|
+//! | [`system`] | [`System`], [`StepPlan`] (whose flags are set only there) |
+//! | [`step`] | the frame ([`System::advance`]: plan, step, check, sleep) and its stages ([`System::step`]) |
+//! | [`integrator`] | how the springs enter a substep, one seam over [`SpringMode`] |
+//! | [`collision`] | the broad phase, the coupling of islands, the contacts' preparation |
+//! | [`bound`] | the explicit stability bound: adaptive substepping and [`Stability`], one row-sum routine for both |
+//! | [`guard`] | fault containment and the energy check |
+//! | [`sleep`] | islands at rest falling asleep and waking |
+//! | [`observe`] | what the step leaves to be read (internal forces, counts) |
+//! | [`dashpot`] | the implicit dashpot solve |
+//! | [`island`] | partitioning into islands, their colourings and scratch |
 //!
 //! # Solver variants
 //! [`SolverSettings::solver`] picks how each projection sweep solves an island's own
@@ -48,16 +63,25 @@
 //! any thread count.
 
 pub mod bound;
+pub mod collision;
 pub mod dashpot;
 pub mod guard;
+pub mod integrator;
 pub mod island;
+pub mod observe;
 mod settings;
-mod step;
+pub mod sleep;
+pub mod step;
+pub mod system;
+mod views;
 
+pub use bound::Stability;
 pub use guard::{Fault, FaultKind};
 pub use island::{Elements, Island, IslandPlan};
 pub use settings::{
     Dashpot, Kernels, SettingsError, Solver, SolverSettings, SpringMode, DEFAULT_MAX_SUBSTEPS,
     HYBRID_MIN_COLOUR,
 };
-pub use step::{StepPlan, System, PARALLEL_ISLAND};
+pub use sleep::SleepParams;
+pub use step::{FrameGuards, FrameReport};
+pub use system::{NodeFactors, StepPlan, System, PARALLEL_ISLAND};

@@ -1,0 +1,92 @@
+//! How the springs enter a substep: the integrator seam.
+//!
+//! The choice is [`SpringMode`], one per world ([`super::SolverSettings::spring_mode`]).
+//! Everything in a frame that depends on it goes through the functions of this module,
+//! each a `match` on the mode that hands over to the integrator's own file:
+//!
+//! | stage | [`SpringMode::Explicit`] ([`explicit`]) | [`SpringMode::Constraint`] ([`constraint`]) |
+//! |---|---|---|
+//! | `prepare`, once a frame | split the dashpots between the explicit force and the implicit solve for the substep length | build the spring constraints (once) |
+//! | `forces`, each substep's prediction | the law's force, Maxwell forces, the implicit dashpot solve on the starting velocities | no spring force; Maxwell states relaxed and the constraints' compliances set from the starting extensions |
+//! | `reset` and `project`, each sweep | nothing | the spring constraints, a symmetric sweep, before the island's strain limits |
+//! | `internal_forces`, read-outs | the law's and the Maxwell branches' forces at the current state | nothing (their forces are in the recorded impulses) |
+//! | `explicit_slopes`, stability | the law's slope now and at worst | only the Maxwell branches (nothing else is explicit) |
+//!
+//! The rest of a substep (external forces, node damping, the prediction itself, the
+//! other constraints, the velocity update) is the same for every integrator and lives
+//! in [`super::step`].
+//!
+//! # Adding an integrator
+//! A new [`SpringMode`] variant, its file beside [`explicit`] and [`constraint`] with
+//! the functions the table names, one arm in each function of this module, and its
+//! per-island state in [`super::Island`]. Nothing else in the step needs to know.
+
+pub mod constraint;
+pub mod explicit;
+
+use super::bound::Slope;
+use super::island::Island;
+use super::step::Frame;
+use super::system::System;
+use super::views::Views;
+use super::{SolverSettings, SpringMode};
+use glam::Vec3;
+
+/// Once a frame, before its first substep, at substep length `dt`.
+pub(super) fn prepare(sys: &mut System, settings: &SolverSettings, dt: f32) {
+    match settings.spring_mode {
+        SpringMode::Explicit => explicit::prepare(sys, settings.dashpot, dt),
+        SpringMode::Constraint => constraint::prepare(sys),
+    }
+}
+
+/// At the start of a substep, on an awake island: the forces the prediction kicks
+/// with, written to `vw.f` (the island's external forces included), and whatever the
+/// integrator does to the starting velocities before the kick.
+pub(super) fn forces(fr: &Frame, isl: &mut Island, vw: &mut Views<'_>) {
+    match fr.mode {
+        SpringMode::Explicit => explicit::forces(fr, isl, vw),
+        SpringMode::Constraint => constraint::forces(fr, isl, vw),
+    }
+}
+
+/// At the first sweep of a substep: the integrator's own multipliers back to zero.
+pub(super) fn reset(fr: &Frame, isl: &mut Island) {
+    match fr.mode {
+        SpringMode::Explicit => {}
+        SpringMode::Constraint => constraint::reset(isl),
+    }
+}
+
+/// In every sweep, first among an island's constraints: the integrator's own
+/// projection.
+pub(super) fn project(fr: &Frame, isl: &mut Island, vw: &mut Views<'_>) {
+    match fr.mode {
+        SpringMode::Explicit => {}
+        SpringMode::Constraint => constraint::project(fr, isl, vw),
+    }
+}
+
+/// The springs' share of the internal force on the island's nodes (N), added to `out`
+/// (the island's slice), at positions `x` and velocities `v` (the island's slices).
+pub(super) fn internal_forces(
+    mode: SpringMode,
+    isl: &Island,
+    x: &[Vec3],
+    v: &[Vec3],
+    out: &mut [Vec3],
+) {
+    match mode {
+        SpringMode::Explicit => explicit::internal_forces(isl, x, v, out),
+        SpringMode::Constraint => {}
+    }
+}
+
+/// Which stiffness the springs count with in the explicit stability bound, now and
+/// at worst (see [`super::bound`]), and whether adaptive substepping applies.
+pub(super) fn explicit_slopes(mode: SpringMode) -> (Slope, Slope, bool) {
+    match mode {
+        SpringMode::Explicit => (Slope::Current, Slope::Worst, true),
+        SpringMode::Constraint => (Slope::MaxwellOnly, Slope::MaxwellOnly, false),
+    }
+}
