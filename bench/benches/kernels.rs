@@ -905,11 +905,17 @@ fn bench_size(c: &mut Criterion, size: &Size) {
             .step_by(2)
             .map(|t| (t[0], [t[1], t[2], t[3]]))
             .collect();
-        let mut col = viscera_simd::PairColouring::default();
-        col.colour(n, pairs.len(), |e| {
-            let (p, o) = pairs[e];
-            [p, o[0], o[1], o[2]]
-        });
+        let mut col = viscera_simd::Colouring::default();
+        col.colour(
+            n,
+            pairs.len(),
+            |e| {
+                let (p, o) = pairs[e];
+                [p, o[0], o[1], o[2]]
+            },
+            viscera_simd::MAX_PAIR_COLOURS,
+            viscera_simd::Within::Element,
+        );
         let sp: Vec<u32> = col.order.iter().map(|&e| pairs[e as usize].0).collect();
         let so: Vec<[u32; 3]> = col.order.iter().map(|&e| pairs[e as usize].1).collect();
         let reach = vec![H; sp.len()];

@@ -434,98 +434,9 @@ pub fn closest_weights_scalar(p: [f32; 3], a: [f32; 3], b: [f32; 3], c: [f32; 3]
     closest_weights::<f32>(v(p), v(b), v(c))
 }
 
-/// Greedy colouring of contact pairs with reusable scratch (no allocation once the
-/// buffers have grown): pair `k`'s nodes are `nodes(k)`; the first colour free at all
-/// of them, of at most 64, then an overflow colour.
-#[derive(Clone, Debug, Default)]
-pub struct PairColouring {
-    /// Per node, the colours taken there (bit `c`).
-    used: Vec<u64>,
-    /// Colour of each pair.
-    colour: Vec<u8>,
-    /// Pairs per colour, then their starts.
-    counts: Vec<u32>,
-    /// Pair indices in colour order (stable within a colour).
-    pub order: Vec<u32>,
-    /// Colour ranges into `order`: colour `c` is `colours[c]..colours[c + 1]`.
-    pub colours: Vec<u32>,
-    /// First colour whose pairs may share nodes.
-    pub serial_from: usize,
-}
-
-impl PairColouring {
-    /// The elements its buffers have room for, all together (allocation accounting).
-    #[must_use]
-    pub fn capacity(&self) -> usize {
-        self.used.capacity()
-            + self.colour.capacity()
-            + self.counts.capacity()
-            + self.order.capacity()
-            + self.colours.capacity()
-    }
-
-    /// Colour `m` pairs over `n` nodes.
-    pub fn colour<const K: usize>(
-        &mut self,
-        n: usize,
-        m: usize,
-        nodes: impl Fn(usize) -> [u32; K],
-    ) {
-        const OVERFLOW: usize = 64;
-        if self.used.len() < n {
-            self.used.resize(n, 0);
-        }
-        self.colour.clear();
-        self.counts.clear();
-        self.counts.resize(OVERFLOW + 2, 0);
-        for e in 0..m {
-            let ns = nodes(e);
-            let taken = ns.iter().fold(0u64, |t, &i| t | self.used[i as usize]);
-            let c = (!taken).trailing_zeros() as usize;
-            if c < OVERFLOW {
-                for &i in &ns {
-                    self.used[i as usize] |= 1 << c;
-                }
-            }
-            let c = c.min(OVERFLOW);
-            self.colour.push(c as u8);
-            self.counts[c + 1] += 1;
-        }
-        for e in 0..m {
-            for &i in &nodes(e) {
-                self.used[i as usize] = 0;
-            }
-        }
-        // Keep only the colours in use (plus the overflow), as ranges.
-        for c in 0..=OVERFLOW {
-            self.counts[c + 1] += self.counts[c];
-        }
-        self.order.clear();
-        self.order.resize(m, 0);
-        let mut next: [u32; OVERFLOW + 1] = [0; OVERFLOW + 1];
-        next.copy_from_slice(&self.counts[..=OVERFLOW]);
-        for e in 0..m {
-            let c = self.colour[e] as usize;
-            self.order[next[c] as usize] = e as u32;
-            next[c] += 1;
-        }
-        self.colours.clear();
-        self.colours.push(0);
-        self.serial_from = usize::MAX;
-        for c in 0..=OVERFLOW {
-            let end = self.counts[c + 1];
-            if end > *self.colours.last().unwrap_or(&0) {
-                if c == OVERFLOW {
-                    self.serial_from = self.colours.len() - 1;
-                }
-                self.colours.push(end);
-            }
-        }
-        if self.serial_from == usize::MAX {
-            self.serial_from = self.colours.len() - 1;
-        }
-    }
-}
+/// The colours a contact colouring may use before its overflow colour (the pairs are
+/// coloured by [`crate::Colouring::colour`] with [`crate::colouring::Within::Element`]).
+pub const MAX_PAIR_COLOURS: usize = 64;
 
 #[cfg(test)]
 mod tests {
@@ -569,6 +480,7 @@ mod tests {
 #[cfg(test)]
 mod colour_tests {
     use super::*;
+    use crate::colouring::{Colouring, Within};
 
     #[test]
     fn colours_share_no_node() {
@@ -582,8 +494,14 @@ mod colour_tests {
         let pairs: Vec<[u32; 4]> = (0..3000)
             .map(|_| [r(200), r(200), r(200), r(200)])
             .collect();
-        let mut c = PairColouring::default();
-        c.colour(200, pairs.len(), |e| pairs[e]);
+        let mut c = Colouring::default();
+        c.colour(
+            200,
+            pairs.len(),
+            |e| pairs[e],
+            MAX_PAIR_COLOURS,
+            Within::Element,
+        );
         let mut seen = vec![usize::MAX; 200];
         for (ci, w) in c.colours.windows(2).enumerate() {
             if ci >= c.serial_from {

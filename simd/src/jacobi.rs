@@ -684,7 +684,7 @@ pub fn jacobi_distances_x8(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::kernels::Colouring;
+    use crate::colouring::Colouring;
     use proptest::prelude::*;
 
     fn bits(v: &[f32]) -> Vec<u32> {

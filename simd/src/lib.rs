@@ -26,17 +26,19 @@
 #![forbid(missing_docs)]
 #![forbid(unsafe_code)]
 
+pub mod colouring;
 pub mod contacts;
 pub mod jacobi;
 pub mod kernels;
 pub mod lanes;
 
-pub use contacts::{ContactConstants, ContactSet, PairColouring};
+pub use colouring::{Colouring, Within};
+pub use contacts::{ContactConstants, ContactSet, MAX_PAIR_COLOURS};
 pub use jacobi::{JacobiPlan, JacobiScratch, JACOBI_PIECE};
 pub use kernels::{
     gather_per_node, project_strain_limits, project_strain_limits_x8, project_tets,
-    project_tets_x8, spring_forces_per_spring, spring_forces_per_spring_x8, Colouring,
-    NodeAdjacency, ProjectState, Slack, StrainOut, StrainSet, TetOut, TetSet, PARALLEL_COLOUR,
+    project_tets_x8, spring_forces_per_spring, spring_forces_per_spring_x8, NodeAdjacency,
+    ProjectState, Slack, StrainOut, StrainSet, TetOut, TetSet, PARALLEL_COLOUR,
 };
 pub use lanes::Lanes;
 

@@ -358,7 +358,7 @@ fn contact_pairs(
     n: u32,
     raw: &[(u32, u32, u32, u32, f32)],
     triangles: bool,
-) -> (Vec<u32>, Vec<[u32; 3]>, Vec<f32>, k::PairColouring) {
+) -> (Vec<u32>, Vec<[u32; 3]>, Vec<f32>, k::Colouring) {
     // Distinct nodes within a pair (as the broad phase guarantees).
     let pairs: Vec<(u32, [u32; 3], f32)> = raw
         .iter()
@@ -373,11 +373,17 @@ fn contact_pairs(
             distinct.then_some((p, other, r))
         })
         .collect();
-    let mut col = k::PairColouring::default();
-    col.colour(n as usize, pairs.len(), |e| {
-        let (p, o, _) = pairs[e];
-        [p, o[0], o[1], o[2]]
-    });
+    let mut col = k::Colouring::default();
+    col.colour(
+        n as usize,
+        pairs.len(),
+        |e| {
+            let (p, o, _) = pairs[e];
+            [p, o[0], o[1], o[2]]
+        },
+        k::MAX_PAIR_COLOURS,
+        k::Within::Element,
+    );
     let ord = |e: &u32| pairs[*e as usize];
     let p = col.order.iter().map(|e| ord(e).0).collect();
     let o = col.order.iter().map(|e| ord(e).1).collect();

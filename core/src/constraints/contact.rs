@@ -136,9 +136,9 @@ pub struct PreparedPairs {
     /// Contact distance `r_a + r_b` or `r + h` (m).
     pub reach: Vec<f32>,
     /// Colouring of the sphere–sphere pairs.
-    pub sphere_colours: viscera_simd::PairColouring,
+    pub sphere_colours: viscera_simd::Colouring,
     /// Colouring of the sphere–triangle pairs.
-    pub triangle_colours: viscera_simd::PairColouring,
+    pub triangle_colours: viscera_simd::Colouring,
     scratch_kinds: Vec<PairKind>,
     scratch_a: Vec<u32>,
     scratch_b: Vec<u32>,
@@ -265,12 +265,24 @@ impl Contacts {
         let n_ss = pp.scratch_kinds.iter().filter(|&&k| is_ss(k)).count();
         let (sa, sb) = (&pp.scratch_a, &pp.scratch_b);
         let node = |i: u32| col.sphere_nodes[i as usize];
-        pp.sphere_colours
-            .colour(n, n_ss, |e| [node(sa[e]), node(sb[e])]);
-        pp.triangle_colours.colour(n, m - n_ss, |e| {
-            let t = col.triangles[sb[n_ss + e] as usize];
-            [node(sa[n_ss + e]), t[0], t[1], t[2]]
-        });
+        use viscera_simd::{Within, MAX_PAIR_COLOURS};
+        pp.sphere_colours.colour(
+            n,
+            n_ss,
+            |e| [node(sa[e]), node(sb[e])],
+            MAX_PAIR_COLOURS,
+            Within::Element,
+        );
+        pp.triangle_colours.colour(
+            n,
+            m - n_ss,
+            |e| {
+                let t = col.triangles[sb[n_ss + e] as usize];
+                [node(sa[n_ss + e]), t[0], t[1], t[2]]
+            },
+            MAX_PAIR_COLOURS,
+            Within::Element,
+        );
         pp.p.clear();
         pp.other.clear();
         pp.reach.clear();
