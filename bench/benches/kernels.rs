@@ -41,8 +41,7 @@ use std::hint::black_box;
 use std::time::Duration;
 use viscera_simd::kernels::PARALLEL_ARRAY;
 use viscera_simd::{
-    gather_per_node, project_strain_limits, project_strain_limits_x8, project_tets,
-    project_tets_x8, spring_forces_per_spring, spring_forces_per_spring_x8, Colouring,
+    gather_per_node, per_spring_forces, project_strain_limits, project_tets, Colouring,
     NodeAdjacency, ProjectState, Slack, SpringParams, StrainOut, StrainSet, SubstepConstants,
     TetOut, TetSet, PARALLEL_COLOUR,
 };
@@ -709,8 +708,8 @@ fn bench_size(c: &mut Criterion, size: &Size) {
     // Spring forces (dashpot on, as when any spring has b1 > 0).
     let mut out_s = vec![0.0f32; 3 * m];
     let mut out_v = vec![0.0f32; 3 * m];
-    spring_forces_per_spring(&mesh.x, &mesh.v, &p, true, &mut out_s);
-    spring_forces_per_spring_x8(&mesh.x, &mesh.v, &p, true, &mut out_v);
+    per_spring_forces::<f32>(&mesh.x, &mesh.v, &p, true, &mut out_s);
+    per_spring_forces::<f32x8>(&mesh.x, &mesh.v, &p, true, &mut out_v);
     assert_eq!(bits(&out_s), bits(&out_v), "springs twins differ");
     twin(
         c,
@@ -718,11 +717,11 @@ fn bench_size(c: &mut Criterion, size: &Size) {
         size,
         m,
         || {
-            spring_forces_per_spring(&mesh.x, &mesh.v, &p, true, &mut out_s);
+            per_spring_forces::<f32>(&mesh.x, &mesh.v, &p, true, &mut out_s);
             black_box(out_s.as_mut_ptr());
         },
         || {
-            spring_forces_per_spring_x8(&mesh.x, &mesh.v, &p, true, &mut out_v);
+            per_spring_forces::<f32x8>(&mesh.x, &mesh.v, &p, true, &mut out_v);
             black_box(out_v.as_mut_ptr());
         },
     );
@@ -761,14 +760,14 @@ fn bench_size(c: &mut Criterion, size: &Size) {
             w: &mesh.w,
             imp: &mut none,
         };
-        project_tets(&mut st, &set, &mut ls, &k, &mut scr_s);
+        project_tets::<f32>(&mut st, &set, &mut ls, &k, &mut scr_s, 0);
         let mut st = ProjectState {
             x: &mut xv,
             x_prev: &mesh.x,
             w: &mesh.w,
             imp: &mut none,
         };
-        project_tets_x8(&mut st, &set, &mut lv, &k, &mut scr_v);
+        project_tets::<f32x8>(&mut st, &set, &mut lv, &k, &mut scr_v, 0);
         assert_eq!(bits(&xs), bits(&xv), "tets twins differ");
         assert_eq!(bits(&ls), bits(&lv), "tets twins differ");
     }
@@ -785,7 +784,7 @@ fn bench_size(c: &mut Criterion, size: &Size) {
                 w: &mesh.w,
                 imp: &mut none,
             };
-            project_tets(&mut st, &set, &mut ls, &k, &mut scr_s);
+            project_tets::<f32>(&mut st, &set, &mut ls, &k, &mut scr_s, 0);
             black_box(xs.as_mut_ptr());
         },
         || {
@@ -796,7 +795,7 @@ fn bench_size(c: &mut Criterion, size: &Size) {
                 w: &mesh.w,
                 imp: &mut none,
             };
-            project_tets_x8(&mut st, &set, &mut lv, &k, &mut scr_v);
+            project_tets::<f32x8>(&mut st, &set, &mut lv, &k, &mut scr_v, 0);
             black_box(xv.as_mut_ptr());
         },
     );
@@ -818,13 +817,14 @@ fn bench_size(c: &mut Criterion, size: &Size) {
                 w: &mesh.w,
                 imp: &mut none,
             };
-            project_strain_limits(
+            project_strain_limits::<f32>(
                 &mut st,
                 &set,
                 &mut ls,
                 &k,
                 &mut scr_s,
                 &mut full_sweep(&mut sl_s),
+                0,
             );
             let mut st = ProjectState {
                 x: &mut xv,
@@ -832,13 +832,14 @@ fn bench_size(c: &mut Criterion, size: &Size) {
                 w: &mesh.w,
                 imp: &mut none,
             };
-            project_strain_limits_x8(
+            project_strain_limits::<f32x8>(
                 &mut st,
                 &set,
                 &mut lv,
                 &k,
                 &mut scr_v,
                 &mut full_sweep(&mut sl_v),
+                0,
             );
             assert_eq!(bits(&xs), bits(&xv), "{name} twins differ");
             assert_eq!(bits(&ls), bits(&lv), "{name} twins differ");
@@ -856,13 +857,14 @@ fn bench_size(c: &mut Criterion, size: &Size) {
                     w: &mesh.w,
                     imp: &mut none,
                 };
-                project_strain_limits(
+                project_strain_limits::<f32>(
                     &mut st,
                     &set,
                     &mut ls,
                     &k,
                     &mut scr_s,
                     &mut full_sweep(&mut sl_s),
+                    0,
                 );
                 black_box(xs.as_mut_ptr());
             },
@@ -874,13 +876,14 @@ fn bench_size(c: &mut Criterion, size: &Size) {
                     w: &mesh.w,
                     imp: &mut none,
                 };
-                project_strain_limits_x8(
+                project_strain_limits::<f32x8>(
                     &mut st,
                     &set,
                     &mut lv,
                     &k,
                     &mut scr_v,
                     &mut full_sweep(&mut sl_v),
+                    0,
                 );
                 black_box(xv.as_mut_ptr());
             },
@@ -932,7 +935,7 @@ fn bench_size(c: &mut Criterion, size: &Size) {
             static_friction: 0.4,
             dynamic_friction: 0.3,
         };
-        use viscera_simd::contacts::{project_sphere_triangles, project_sphere_triangles_x8};
+        use viscera_simd::contacts::project_sphere_triangles;
         let (mut xs, mut xv) = (mesh.x.clone(), mesh.x.clone());
         let (mut ls, mut lv) = (vec![0.0f32; sp.len()], vec![0.0f32; sp.len()]);
         let sweep = |x: &mut [f32], l: &mut [f32], simd: bool| {
@@ -944,9 +947,9 @@ fn bench_size(c: &mut Criterion, size: &Size) {
                 imp: &mut none,
             };
             if simd {
-                project_sphere_triangles_x8(&mut st, &set, l, &kc);
+                project_sphere_triangles::<f32x8>(&mut st, &set, l, &kc);
             } else {
-                project_sphere_triangles(&mut st, &set, l, &kc);
+                project_sphere_triangles::<f32>(&mut st, &set, l, &kc);
             }
         };
         sweep(&mut xs, &mut ls, false);

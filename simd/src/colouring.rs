@@ -400,7 +400,7 @@ mod tests {
         #[test]
         fn random_elements_colour_as_before(
             n in 4usize..200,
-            raw in prop::collection::vec([0u32..1000, 0u32..1000, 0u32..1000, 0u32..1000], 0..3000),
+            raw in prop::collection::vec(prop::array::uniform4(0u32..1000), 0..3000),
             max_colours in 0usize..600,
             pairs in any::<bool>(),
         ) {
@@ -408,7 +408,8 @@ mod tests {
             // Warm the scratch on a different problem first.
             reuse.colour(n, raw.len() / 2, |e| raw[e].map(|i| i % n as u32), 64, Within::Element);
             if pairs {
-                let els: Vec<[u32; 2]> = raw.iter().map(|e| [e[0] % n as u32, e[1] % n as u32]).collect();
+                let m = n as u32;
+                let els: Vec<[u32; 2]> = raw.iter().map(|e| [e[0] % m, e[1] % m]).collect();
                 check(n, &els, max_colours, &mut reuse);
             } else {
                 let els: Vec<[u32; 4]> = raw.iter().map(|e| e.map(|i| i % n as u32)).collect();

@@ -1,5 +1,8 @@
-//! Contact projection over a colour, eight pairs per instruction (the `_x8` twin) or
-//! one at a time (the scalar twin), the same IEEE operations on every lane.
+//! Contact projection over a colour, eight pairs per instruction (the lane width
+//! `f32x8`) or one at a time (`f32`), the same IEEE operations on every lane:
+//! [`project_sphere_pairs`] and [`project_sphere_triangles`], generic over the lane
+//! width as the kernels of [`crate::kernels`] are (e.g.
+//! `project_sphere_pairs::<f32x8>(…)`).
 //!
 //! Two pair kinds, each a unilateral XPBD constraint `C ≥ 0` with `λ ≥ 0`:
 //!
@@ -30,7 +33,6 @@
 
 use crate::kernels::ProjectState;
 use crate::lanes::{Lanes, V3};
-use wide::f32x8;
 
 /// Below this `|n|² / l⁴` (with `l²` the longest squared edge) a triangle counts as a
 /// sliver and its edges are tried too.
@@ -382,48 +384,26 @@ fn project_contacts_impl<L: Lanes, const K: usize>(
     }
 }
 
-/// One sweep over sphere–sphere pairs (`other[k][0]` the second sphere's node), one
-/// pair at a time: the scalar twin of [`project_sphere_pairs_x8`].
-pub fn project_sphere_pairs(
+/// One sweep over sphere–sphere pairs (`other[k][0]` the second sphere's node), colour
+/// by colour. `L` is the lane width (`f32` or `f32x8`: the same bits).
+pub fn project_sphere_pairs<L: Lanes>(
     st: &mut ProjectState<'_>,
     set: &ContactSet<'_>,
     lambdas: &mut [f32],
     k: &ContactConstants,
 ) {
-    project_contacts_impl::<f32, 1>(st, set, lambdas, k);
+    project_contacts_impl::<L, 1>(st, set, lambdas, k);
 }
 
-/// One sweep over sphere–sphere pairs, eight per instruction (bit-identical to
-/// [`project_sphere_pairs`]).
-pub fn project_sphere_pairs_x8(
+/// One sweep over sphere–triangle pairs, colour by colour. `L` is the lane width
+/// (`f32` or `f32x8`: the same bits).
+pub fn project_sphere_triangles<L: Lanes>(
     st: &mut ProjectState<'_>,
     set: &ContactSet<'_>,
     lambdas: &mut [f32],
     k: &ContactConstants,
 ) {
-    project_contacts_impl::<f32x8, 1>(st, set, lambdas, k);
-}
-
-/// One sweep over sphere–triangle pairs, one pair at a time: the scalar twin of
-/// [`project_sphere_triangles_x8`].
-pub fn project_sphere_triangles(
-    st: &mut ProjectState<'_>,
-    set: &ContactSet<'_>,
-    lambdas: &mut [f32],
-    k: &ContactConstants,
-) {
-    project_contacts_impl::<f32, 3>(st, set, lambdas, k);
-}
-
-/// One sweep over sphere–triangle pairs, eight per instruction (bit-identical to
-/// [`project_sphere_triangles`]).
-pub fn project_sphere_triangles_x8(
-    st: &mut ProjectState<'_>,
-    set: &ContactSet<'_>,
-    lambdas: &mut [f32],
-    k: &ContactConstants,
-) {
-    project_contacts_impl::<f32x8, 3>(st, set, lambdas, k);
+    project_contacts_impl::<L, 3>(st, set, lambdas, k);
 }
 
 /// The closest point's weights of the triangle `(a, b, c)` to `p` by the lane
@@ -469,7 +449,7 @@ mod tests {
             dynamic_friction: 0.0,
         };
         let mut lam = vec![0.0];
-        project_sphere_triangles(&mut st, &set, &mut lam, &k);
+        project_sphere_triangles::<f32>(&mut st, &set, &mut lam, &k);
         println!("{x:?} {lam:?}");
         let c = x[11] - (x[2] * 0.6 + x[5] * 0.2 + x[8] * 0.2) - 0.01;
         assert!(c.abs() < 1e-6, "resolved: {c}");

@@ -46,8 +46,8 @@
 //! *pieces* of at most [`JACOBI_PIECE`] consecutive constraints, and gives every
 //! constraint fixed *slots* in a scratch buffer: four (one per corner) for a tet, one
 //! for an edge (the impulse on its second node; the first gets its negation). Phase 1
-//! solves the pieces, eight constraints per instruction in the `_x8` twins or one at a
-//! time in the scalar twins (the same IEEE operations per lane; padding lanes compute
+//! solves the pieces, eight constraints per instruction with the lane width `f32x8` or one
+//! at a time with `f32` (the same IEEE operations per lane; padding lanes compute
 //! on a copy of a chunk's first constraint and write nothing), writing each
 //! constraint's new multiplier and slot impulses and nothing else: no constraint sees
 //! another's correction, so no colouring is needed. (A strain-limit pass first finds
@@ -61,6 +61,10 @@
 //! [`PARALLEL_COLOUR`] constraints, phase 3 (and the activity sums) takes blocks of
 //! [`PARALLEL_BLOCK`] nodes in parallel when it touches at least [`PARALLEL_ARRAY`]
 //! nodes; neither changes a bit.
+//!
+//! The passes, generic over the lane width as the kernels of [`crate::kernels`] are:
+//! [`jacobi_tets`], [`jacobi_strain_limits`], [`jacobi_distances`] (e.g.
+//! `jacobi_tets::<f32x8>(…)`).
 
 use crate::kernels::{
     put, strain_head, strain_solve, sum_shares, tet_solve, ProjectState, ReadState, StrainSet,
@@ -69,7 +73,6 @@ use crate::kernels::{
 use crate::lanes::{Lanes, V3};
 use crate::SubstepConstants;
 use std::ops::Range;
-use wide::f32x8;
 
 /// Most constraints in one piece of a Jacobi pass (a multiple of eight, so that only a
 /// piece's last chunk can be short).
@@ -399,7 +402,11 @@ fn tet_piece<L: Lanes>(
     }
 }
 
-fn jacobi_tets_impl<L: Lanes>(
+/// One Jacobi pass over the tet-volume constraints of `plan` (made by
+/// [`JacobiPlan::tets`] for `set.tets`; see the module docs). `set.w` is not read (the
+/// plan's split masses are used), nor are the colours. `L` is the lane width (`f32` or
+/// `f32x8`: the same bits).
+pub fn jacobi_tets<L: Lanes>(
     st: &mut ProjectState<'_>,
     set: &TetSet<'_>,
     lambdas: &mut [f32],
@@ -429,32 +436,6 @@ fn jacobi_tets_impl<L: Lanes>(
             tet_piece::<L>(ro, &split, lam_in, k, lo, hi, s, l);
         },
     );
-}
-
-/// One Jacobi pass over the tet-volume constraints of `plan` (made by
-/// [`JacobiPlan::tets`] for `set.tets`; see the module docs). `set.w` is not read (the
-/// plan's split masses are used), nor are the colours. The scalar twin.
-pub fn jacobi_tets(
-    st: &mut ProjectState<'_>,
-    set: &TetSet<'_>,
-    lambdas: &mut [f32],
-    k: &SubstepConstants,
-    plan: &JacobiPlan,
-    scratch: &mut JacobiScratch,
-) {
-    jacobi_tets_impl::<f32>(st, set, lambdas, k, plan, scratch);
-}
-
-/// Eight-lane twin of [`jacobi_tets`] (bit-identical).
-pub fn jacobi_tets_x8(
-    st: &mut ProjectState<'_>,
-    set: &TetSet<'_>,
-    lambdas: &mut [f32],
-    k: &SubstepConstants,
-    plan: &JacobiPlan,
-    scratch: &mut JacobiScratch,
-) {
-    jacobi_tets_impl::<f32x8>(st, set, lambdas, k, plan, scratch);
 }
 
 /// Solve the edges `lo..hi` (a piece) into their slots and new multipliers; an
@@ -631,8 +612,9 @@ fn jacobi_strain_impl<L: Lanes, const BI: bool>(
 /// `set.a`, `set.b`; see the module docs): each limit solved as in
 /// [`crate::project_strain_limits`] but with the split masses and from the positions at
 /// the pass's start, its multiplier clamped to its sign. Nothing is skipped. `set.wa`,
-/// `set.wb` and the colours are not read. The scalar twin.
-pub fn jacobi_strain_limits(
+/// `set.wb` and the colours are not read. `L` is the lane width (`f32` or `f32x8`: the
+/// same bits).
+pub fn jacobi_strain_limits<L: Lanes>(
     st: &mut ProjectState<'_>,
     set: &StrainSet<'_>,
     lambdas: &mut [f32],
@@ -640,25 +622,13 @@ pub fn jacobi_strain_limits(
     plan: &JacobiPlan,
     scratch: &mut JacobiScratch,
 ) {
-    jacobi_strain_impl::<f32, false>(st, set, lambdas, k, plan, scratch);
-}
-
-/// Eight-lane twin of [`jacobi_strain_limits`] (bit-identical).
-pub fn jacobi_strain_limits_x8(
-    st: &mut ProjectState<'_>,
-    set: &StrainSet<'_>,
-    lambdas: &mut [f32],
-    k: &SubstepConstants,
-    plan: &JacobiPlan,
-    scratch: &mut JacobiScratch,
-) {
-    jacobi_strain_impl::<f32x8, false>(st, set, lambdas, k, plan, scratch);
+    jacobi_strain_impl::<L, false>(st, set, lambdas, k, plan, scratch);
 }
 
 /// One Jacobi pass over bilateral distance constraints (the bilateral form of
 /// [`jacobi_strain_limits`], as [`crate::kernels::project_distances`] is of the
-/// strain-limit sweep). The scalar twin.
-pub fn jacobi_distances(
+/// strain-limit sweep). `L` as for [`jacobi_strain_limits`].
+pub fn jacobi_distances<L: Lanes>(
     st: &mut ProjectState<'_>,
     set: &StrainSet<'_>,
     lambdas: &mut [f32],
@@ -666,19 +636,7 @@ pub fn jacobi_distances(
     plan: &JacobiPlan,
     scratch: &mut JacobiScratch,
 ) {
-    jacobi_strain_impl::<f32, true>(st, set, lambdas, k, plan, scratch);
-}
-
-/// Eight-lane twin of [`jacobi_distances`] (bit-identical).
-pub fn jacobi_distances_x8(
-    st: &mut ProjectState<'_>,
-    set: &StrainSet<'_>,
-    lambdas: &mut [f32],
-    k: &SubstepConstants,
-    plan: &JacobiPlan,
-    scratch: &mut JacobiScratch,
-) {
-    jacobi_strain_impl::<f32x8, true>(st, set, lambdas, k, plan, scratch);
+    jacobi_strain_impl::<L, true>(st, set, lambdas, k, plan, scratch);
 }
 
 #[cfg(test)]
@@ -686,6 +644,7 @@ mod tests {
     use super::*;
     use crate::colouring::Colouring;
     use proptest::prelude::*;
+    use wide::f32x8;
 
     fn bits(v: &[f32]) -> Vec<u32> {
         v.iter().map(|x| x.to_bits()).collect()
@@ -777,9 +736,9 @@ mod tests {
                 imp: &mut imp,
             };
             if simd {
-                jacobi_tets_x8(&mut st, &t.set(), &mut lam, &CST, plan, &mut scratch);
+                jacobi_tets::<f32x8>(&mut st, &t.set(), &mut lam, &CST, plan, &mut scratch);
             } else {
-                jacobi_tets(&mut st, &t.set(), &mut lam, &CST, plan, &mut scratch);
+                jacobi_tets::<f32>(&mut st, &t.set(), &mut lam, &CST, plan, &mut scratch);
             }
         }
         (xx, imp, lam)
@@ -861,10 +820,10 @@ mod tests {
             };
             let (set, l, s) = (&e.set(), &mut lam, &mut scratch);
             match (simd, bilateral) {
-                (false, false) => jacobi_strain_limits(&mut st, set, l, &CST, plan, s),
-                (true, false) => jacobi_strain_limits_x8(&mut st, set, l, &CST, plan, s),
-                (false, true) => jacobi_distances(&mut st, set, l, &CST, plan, s),
-                (true, true) => jacobi_distances_x8(&mut st, set, l, &CST, plan, s),
+                (false, false) => jacobi_strain_limits::<f32>(&mut st, set, l, &CST, plan, s),
+                (true, false) => jacobi_strain_limits::<f32x8>(&mut st, set, l, &CST, plan, s),
+                (false, true) => jacobi_distances::<f32>(&mut st, set, l, &CST, plan, s),
+                (true, true) => jacobi_distances::<f32x8>(&mut st, set, l, &CST, plan, s),
             }
         }
         (xx, imp, lam)

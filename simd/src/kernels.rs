@@ -1,5 +1,23 @@
-//! The hot kernels, each written once over [`Lanes`] and offered as a scalar twin
-//! (`name`) and an eight-lane twin (`name_x8`) that give bit-identical results.
+//! The hot kernels, each written once over [`Lanes`] and public as that generic
+//! function: the lane width is the type parameter, `f32` (one element at a time, the
+//! scalar twin) or [`f32x8`] (eight per instruction, the SIMD twin), e.g.
+//! `project_tets::<f32>(…)` and `project_tets::<f32x8>(…)`. The two give bit-identical
+//! results (see [`crate::lanes`]).
+//!
+//! | kernel | what it does |
+//! |---|---|
+//! | [`per_spring_forces`] | the spring law per spring, into a per-spring buffer |
+//! | [`project_tets`] | a Gauss–Seidel sweep of tet-volume constraints over the colours of at least `min_colour` |
+//! | [`project_strain_limits`] | the same for strain limits, with the slack shortcut |
+//! | [`project_distances`] | the same for bilateral distance constraints (spring constraints) |
+//! | [`predict_velocities`], [`predict_positions`] | the prediction over packed arrays |
+//! | [`update_velocities`] | the end-of-substep velocity update |
+//!
+//! Around them, width-free helpers: [`gather_per_node`] (per-spring values summed per
+//! node), [`node_factors`] (the prediction's per-component factors), [`sum_shares`].
+//! The Jacobi passes are in [`crate::jacobi`], the contact sweeps in
+//! [`crate::contacts`], the colouring in [`crate::colouring`], all with the same
+//! convention.
 //!
 //! # Chunks and padding lanes
 //! A kernel walks its elements in chunks of `L::N` (1 or 8). A chunk shorter than
@@ -8,16 +26,17 @@
 //! written anywhere, so a padding lane is an exact no-op.
 //!
 //! # Colours
-//! The constraint kernels ([`project_tets`], [`project_strain_limits`]) receive their
-//! constraints sorted by colour, with `colours[c]..colours[c + 1]` the range of
-//! colour `c`: no two constraints of a colour share a node. A chunk's lanes therefore
-//! touch distinct nodes, so the chunk's corrections can be computed together from the
+//! The constraint kernels ([`project_tets`], [`project_strain_limits`],
+//! [`project_distances`]) receive their constraints sorted by colour (see
+//! [`crate::Colouring`]), with `colours[c]..colours[c + 1]` the range of colour `c`:
+//! no two constraints of a colour share a node. A chunk's lanes therefore touch
+//! distinct nodes, so the chunk's corrections can be computed together from the
 //! positions gathered at its start and written back lane by lane; the result equals
 //! projecting the chunk's constraints one after the other (Gauss–Seidel in colour
-//! order), which is what the scalar twin does.
+//! order), which is what the scalar width does.
 //!
 //! # Per-element results gathered per node
-//! Spring forces are computed per spring into a buffer ([`spring_forces_per_spring`])
+//! Spring forces are computed per spring into a buffer ([`per_spring_forces`])
 //! and then summed per node through a [`NodeAdjacency`] (a CSR list of each node's springs) by
 //! [`gather_per_node`]: no scatter, no atomics, a fixed summation order per node, so
 //! the sums do not depend on how the springs are split into chunks or across threads.
@@ -261,7 +280,11 @@ fn sub_params<'a>(p: &SpringParams<'a>, lo: usize, hi: usize) -> SpringParams<'a
     }
 }
 
-fn spring_forces_per_spring_impl<L: Lanes>(
+/// Per-spring force on each spring's first node (N), packed `x, y, z` per spring into
+/// `out` (`3 × springs` values): the cubic-then-linear law plus, when `dashpot`, the
+/// `b1` dashpot; 0 for a zero-length spring. `L` is the lane width (`f32` or
+/// [`f32x8`]: the same bits). Sum the result per node with [`gather_per_node`].
+pub fn per_spring_forces<L: Lanes>(
     x: &[f32],
     v: &[f32],
     p: &SpringParams<'_>,
@@ -277,7 +300,7 @@ fn spring_forces_per_spring_impl<L: Lanes>(
             .for_each(|(b, o)| {
                 let lo = b * PARALLEL_BLOCK;
                 let sp = sub_params(p, lo, lo + o.len() / 3);
-                spring_forces_per_spring_impl::<L>(x, v, &sp, dashpot, o);
+                per_spring_forces::<L>(x, v, &sp, dashpot, o);
             });
         return;
     }
@@ -287,30 +310,6 @@ fn spring_forces_per_spring_impl<L: Lanes>(
         spring_chunk::<L>(x, v, p, dashpot, start, count, out);
         start += count;
     }
-}
-
-/// Per-spring force on each spring's first node (N), packed `x, y, z` per spring into
-/// `out` (`3 × springs` values): the cubic-then-linear law plus, when `dashpot`, the
-/// `b1` dashpot; 0 for a zero-length spring. The scalar twin.
-pub fn spring_forces_per_spring(
-    x: &[f32],
-    v: &[f32],
-    p: &SpringParams<'_>,
-    dashpot: bool,
-    out: &mut [f32],
-) {
-    spring_forces_per_spring_impl::<f32>(x, v, p, dashpot, out);
-}
-
-/// Eight-lane twin of [`spring_forces_per_spring`] (bit-identical).
-pub fn spring_forces_per_spring_x8(
-    x: &[f32],
-    v: &[f32],
-    p: &SpringParams<'_>,
-    dashpot: bool,
-    out: &mut [f32],
-) {
-    spring_forces_per_spring_impl::<f32x8>(x, v, p, dashpot, out);
 }
 
 /// Tet-volume constraints in colour order, as the kernels read them.
@@ -553,18 +552,25 @@ fn colour_taken(ci: usize, len: usize, serial_from: usize, min: usize) -> bool {
     min == 0 || (ci < serial_from && len >= min)
 }
 
-fn project_tets_impl<L: Lanes>(
+/// One Gauss–Seidel sweep of tet-volume constraints `C = 6V − 6V0` in colour order
+/// (the maths is in the core crate's `constraints::tet_volume`), over the colours of at
+/// least `min_colour` tets: `min_colour = 0` is the whole sweep, the overflow colour
+/// included; a larger one leaves the overflow colour and the shorter colours for a
+/// Jacobi pass (see [`crate::jacobi`]). `scratch` holds the blocks of a colour computed
+/// in parallel (see [`PARALLEL_COLOUR`]); it grows once and is reused. `L` is the lane
+/// width (`f32` or [`f32x8`]: the same bits).
+pub fn project_tets<L: Lanes>(
     st: &mut ProjectState<'_>,
     set: &TetSet<'_>,
     lambdas: &mut [f32],
     k: &SubstepConstants,
     scratch: &mut Vec<TetOut>,
-    min: usize,
+    min_colour: usize,
 ) {
     use rayon::prelude::*;
     for (ci, c) in set.colours.windows(2).enumerate() {
         let (lo, hi) = (c[0] as usize, c[1] as usize);
-        if !colour_taken(ci, hi - lo, set.serial_from, min) {
+        if !colour_taken(ci, hi - lo, set.serial_from, min_colour) {
             continue;
         }
         let mut out = TetOut::default();
@@ -607,58 +613,6 @@ fn project_tets_impl<L: Lanes>(
             start += count;
         }
     }
-}
-
-/// One Gauss–Seidel sweep of tet-volume constraints `C = 6V − 6V0` in colour order
-/// (the maths is in the core crate's `constraints::tet_volume`). `scratch` holds the
-/// blocks of a colour computed in parallel (see [`PARALLEL_COLOUR`]); it grows once
-/// and is reused. The scalar twin.
-pub fn project_tets(
-    st: &mut ProjectState<'_>,
-    set: &TetSet<'_>,
-    lambdas: &mut [f32],
-    k: &SubstepConstants,
-    scratch: &mut Vec<TetOut>,
-) {
-    project_tets_impl::<f32>(st, set, lambdas, k, scratch, 0);
-}
-
-/// Eight-lane twin of [`project_tets`] (bit-identical).
-pub fn project_tets_x8(
-    st: &mut ProjectState<'_>,
-    set: &TetSet<'_>,
-    lambdas: &mut [f32],
-    k: &SubstepConstants,
-    scratch: &mut Vec<TetOut>,
-) {
-    project_tets_impl::<f32x8>(st, set, lambdas, k, scratch, 0);
-}
-
-/// The Gauss–Seidel sweep of [`project_tets`] over only the colours of at least
-/// `min_colour` tets (the overflow colour and the shorter colours are left for a
-/// Jacobi pass, see [`crate::jacobi`]); `min_colour = 0` is the whole sweep. The scalar
-/// twin.
-pub fn project_tets_colours(
-    st: &mut ProjectState<'_>,
-    set: &TetSet<'_>,
-    lambdas: &mut [f32],
-    k: &SubstepConstants,
-    scratch: &mut Vec<TetOut>,
-    min_colour: usize,
-) {
-    project_tets_impl::<f32>(st, set, lambdas, k, scratch, min_colour);
-}
-
-/// Eight-lane twin of [`project_tets_colours`] (bit-identical).
-pub fn project_tets_colours_x8(
-    st: &mut ProjectState<'_>,
-    set: &TetSet<'_>,
-    lambdas: &mut [f32],
-    k: &SubstepConstants,
-    scratch: &mut Vec<TetOut>,
-    min_colour: usize,
-) {
-    project_tets_impl::<f32x8>(st, set, lambdas, k, scratch, min_colour);
 }
 
 /// Strain limits in colour order, as the kernels read them.
@@ -1109,28 +1063,22 @@ fn project_strain_limits_impl<L: Lanes, const BI: bool>(
 /// margin) cannot hold an active limit and is skipped: exactly the result of
 /// projecting it. The sweep tracks the farthest move as it writes (colour by colour;
 /// within a colour no block moves another's nodes), so the skips do not depend on the
-/// width or the thread split. The scalar twin.
-pub fn project_strain_limits(
+/// width or the thread split.
+///
+/// Only the colours of at least `min_colour` limits are taken (`0`: every colour, the
+/// overflow colour included; the rest are left for a Jacobi pass, see
+/// [`crate::jacobi`]); the slack bookkeeping covers the blocks it projects. `L` is the
+/// lane width (`f32` or [`f32x8`]: the same bits).
+pub fn project_strain_limits<L: Lanes>(
     st: &mut ProjectState<'_>,
     set: &StrainSet<'_>,
     lambdas: &mut [f32],
     k: &SubstepConstants,
     scratch: &mut Vec<StrainOut>,
     slack: &mut Slack<'_>,
+    min_colour: usize,
 ) {
-    project_strain_limits_impl::<f32, false>(st, set, lambdas, k, scratch, slack, 0);
-}
-
-/// Eight-lane twin of [`project_strain_limits`] (bit-identical).
-pub fn project_strain_limits_x8(
-    st: &mut ProjectState<'_>,
-    set: &StrainSet<'_>,
-    lambdas: &mut [f32],
-    k: &SubstepConstants,
-    scratch: &mut Vec<StrainOut>,
-    slack: &mut Slack<'_>,
-) {
-    project_strain_limits_impl::<f32x8, false>(st, set, lambdas, k, scratch, slack, 0);
+    project_strain_limits_impl::<L, false>(st, set, lambdas, k, scratch, slack, min_colour);
 }
 
 /// One Gauss–Seidel sweep of bilateral compliant distance constraints
@@ -1140,35 +1088,9 @@ pub fn project_strain_limits_x8(
 /// multiplier to the sign of the side it is on, which would cut a damping force that
 /// opposes the elastic one). `max_stretch` and `max_compression` are not read. The
 /// slack bookkeeping is kept (nothing is ever skipped: every block's slack is `−∞`);
-/// pass a [`Slack`] with `record: true`. The scalar twin.
-pub fn project_distances(
-    st: &mut ProjectState<'_>,
-    set: &StrainSet<'_>,
-    lambdas: &mut [f32],
-    k: &SubstepConstants,
-    scratch: &mut Vec<StrainOut>,
-    slack: &mut Slack<'_>,
-) {
-    project_strain_limits_impl::<f32, true>(st, set, lambdas, k, scratch, slack, 0);
-}
-
-/// Eight-lane twin of [`project_distances`] (bit-identical).
-pub fn project_distances_x8(
-    st: &mut ProjectState<'_>,
-    set: &StrainSet<'_>,
-    lambdas: &mut [f32],
-    k: &SubstepConstants,
-    scratch: &mut Vec<StrainOut>,
-    slack: &mut Slack<'_>,
-) {
-    project_strain_limits_impl::<f32x8, true>(st, set, lambdas, k, scratch, slack, 0);
-}
-
-/// The Gauss–Seidel sweep of [`project_strain_limits`] over only the colours of at
-/// least `min_colour` limits (the overflow colour and the shorter colours are left
-/// for a Jacobi pass, see [`crate::jacobi`]); `min_colour = 0` is the whole sweep. The
-/// slack bookkeeping covers the blocks it projects. The scalar twin.
-pub fn project_strain_limits_colours(
+/// pass a [`Slack`] with `record: true`. `min_colour` and `L` as for
+/// [`project_strain_limits`].
+pub fn project_distances<L: Lanes>(
     st: &mut ProjectState<'_>,
     set: &StrainSet<'_>,
     lambdas: &mut [f32],
@@ -1177,47 +1099,7 @@ pub fn project_strain_limits_colours(
     slack: &mut Slack<'_>,
     min_colour: usize,
 ) {
-    project_strain_limits_impl::<f32, false>(st, set, lambdas, k, scratch, slack, min_colour);
-}
-
-/// Eight-lane twin of [`project_strain_limits_colours`] (bit-identical).
-pub fn project_strain_limits_colours_x8(
-    st: &mut ProjectState<'_>,
-    set: &StrainSet<'_>,
-    lambdas: &mut [f32],
-    k: &SubstepConstants,
-    scratch: &mut Vec<StrainOut>,
-    slack: &mut Slack<'_>,
-    min_colour: usize,
-) {
-    project_strain_limits_impl::<f32x8, false>(st, set, lambdas, k, scratch, slack, min_colour);
-}
-
-/// The Gauss–Seidel sweep of [`project_distances`] over only the colours of at least
-/// `min_colour` constraints (see [`project_strain_limits_colours`]). The scalar twin.
-pub fn project_distances_colours(
-    st: &mut ProjectState<'_>,
-    set: &StrainSet<'_>,
-    lambdas: &mut [f32],
-    k: &SubstepConstants,
-    scratch: &mut Vec<StrainOut>,
-    slack: &mut Slack<'_>,
-    min_colour: usize,
-) {
-    project_strain_limits_impl::<f32, true>(st, set, lambdas, k, scratch, slack, min_colour);
-}
-
-/// Eight-lane twin of [`project_distances_colours`] (bit-identical).
-pub fn project_distances_colours_x8(
-    st: &mut ProjectState<'_>,
-    set: &StrainSet<'_>,
-    lambdas: &mut [f32],
-    k: &SubstepConstants,
-    scratch: &mut Vec<StrainOut>,
-    slack: &mut Slack<'_>,
-    min_colour: usize,
-) {
-    project_strain_limits_impl::<f32x8, true>(st, set, lambdas, k, scratch, slack, min_colour);
+    project_strain_limits_impl::<L, true>(st, set, lambdas, k, scratch, slack, min_colour);
 }
 
 /// Per-component node factors of the prediction for substep `dt`, expanded so the
@@ -1277,20 +1159,10 @@ fn predict_velocities_impl<L: Lanes>(
 
 /// Velocity prediction `v ← v / (1 + dt w b0) + dt (g + w f)` on movable nodes, over
 /// packed arrays with the factors of [`node_factors`]; the same numbers as
-/// [`crate::predict_velocities`]. The scalar twin.
-pub fn predict_velocities_lanes(
-    v: &mut [f32],
-    f: &[f32],
-    keep: &[f32],
-    w3: &[f32],
-    g3: &[f32],
-    dt: f32,
-) {
-    predict_velocities_par::<f32>(v, f, keep, w3, g3, dt);
-}
-
-/// Elementwise, so split in fixed blocks across the pool when long (same bits).
-fn predict_velocities_par<L: Lanes>(
+/// [`crate::predict_velocities_reference`]. Elementwise, so split in fixed blocks
+/// across the pool when long (the same bits). `L` is the lane width (`f32` or
+/// [`f32x8`]: the same bits).
+pub fn predict_velocities<L: Lanes>(
     v: &mut [f32],
     f: &[f32],
     keep: &[f32],
@@ -1317,18 +1189,6 @@ fn predict_velocities_par<L: Lanes>(
     }
 }
 
-/// Eight-lane twin of [`predict_velocities_lanes`] (bit-identical).
-pub fn predict_velocities_x8(
-    v: &mut [f32],
-    f: &[f32],
-    keep: &[f32],
-    w3: &[f32],
-    g3: &[f32],
-    dt: f32,
-) {
-    predict_velocities_par::<f32x8>(v, f, keep, w3, g3, dt);
-}
-
 fn predict_positions_impl<L: Lanes>(
     x: &mut [f32],
     x_prev: &mut [f32],
@@ -1350,12 +1210,9 @@ fn predict_positions_impl<L: Lanes>(
 }
 
 /// Position prediction `x_prev ← x`, `x ← x + dt v` on movable nodes (`w3 > 0`); the
-/// same numbers as [`crate::predict_positions`]. The scalar twin.
-pub fn predict_positions_lanes(x: &mut [f32], x_prev: &mut [f32], v: &[f32], w3: &[f32], dt: f32) {
-    predict_positions_par::<f32>(x, x_prev, v, w3, dt);
-}
-
-fn predict_positions_par<L: Lanes>(
+/// same numbers as [`crate::predict_positions_reference`]. Split in fixed blocks across
+/// the pool when long. `L` is the lane width (`f32` or [`f32x8`]: the same bits).
+pub fn predict_positions<L: Lanes>(
     x: &mut [f32],
     x_prev: &mut [f32],
     v: &[f32],
@@ -1375,11 +1232,6 @@ fn predict_positions_par<L: Lanes>(
     } else {
         predict_positions_impl::<L>(x, x_prev, v, w3, dt);
     }
-}
-
-/// Eight-lane twin of [`predict_positions_lanes`] (bit-identical).
-pub fn predict_positions_x8(x: &mut [f32], x_prev: &mut [f32], v: &[f32], w3: &[f32], dt: f32) {
-    predict_positions_par::<f32x8>(x, x_prev, v, w3, dt);
 }
 
 fn update_velocities_impl<L: Lanes>(
@@ -1410,19 +1262,9 @@ fn update_velocities_impl<L: Lanes>(
 
 /// End-of-substep velocities: `v + (x − x_pred) / dt` on movable nodes,
 /// `(x − x_prev) / dt` on the others; the same numbers as
-/// [`crate::update_velocities`]. The scalar twin.
-pub fn update_velocities_lanes(
-    x: &[f32],
-    x_prev: &[f32],
-    x_pred: &[f32],
-    w3: &[f32],
-    v: &mut [f32],
-    dt: f32,
-) {
-    update_velocities_par::<f32>(x, x_prev, x_pred, w3, v, dt);
-}
-
-fn update_velocities_par<L: Lanes>(
+/// [`crate::update_velocities_reference`]. Split in fixed blocks across the pool when
+/// long. `L` is the lane width (`f32` or [`f32x8`]: the same bits).
+pub fn update_velocities<L: Lanes>(
     x: &[f32],
     x_prev: &[f32],
     x_pred: &[f32],
@@ -1449,7 +1291,87 @@ fn update_velocities_par<L: Lanes>(
     }
 }
 
-/// Eight-lane twin of [`update_velocities_lanes`] (bit-identical).
+// Old names kept until core/src/solver is moved to the new ones (merge step).
+// `core/src/solver/step.rs` still calls these; each forwards to the generic kernel
+// with the lane width its name says. Remove the block once it calls the generic ones.
+
+/// Old name of [`per_spring_forces::<f32>`](per_spring_forces).
+#[doc(hidden)]
+pub fn spring_forces_per_spring(
+    x: &[f32],
+    v: &[f32],
+    p: &SpringParams<'_>,
+    dashpot: bool,
+    out: &mut [f32],
+) {
+    per_spring_forces::<f32>(x, v, p, dashpot, out);
+}
+
+/// Old name of [`per_spring_forces::<f32x8>`](per_spring_forces).
+#[doc(hidden)]
+pub fn spring_forces_per_spring_x8(
+    x: &[f32],
+    v: &[f32],
+    p: &SpringParams<'_>,
+    dashpot: bool,
+    out: &mut [f32],
+) {
+    per_spring_forces::<f32x8>(x, v, p, dashpot, out);
+}
+
+/// Old name of [`predict_velocities::<f32>`](predict_velocities).
+#[doc(hidden)]
+pub fn predict_velocities_lanes(
+    v: &mut [f32],
+    f: &[f32],
+    keep: &[f32],
+    w3: &[f32],
+    g3: &[f32],
+    dt: f32,
+) {
+    predict_velocities::<f32>(v, f, keep, w3, g3, dt);
+}
+
+/// Old name of [`predict_velocities::<f32x8>`](predict_velocities).
+#[doc(hidden)]
+pub fn predict_velocities_x8(
+    v: &mut [f32],
+    f: &[f32],
+    keep: &[f32],
+    w3: &[f32],
+    g3: &[f32],
+    dt: f32,
+) {
+    predict_velocities::<f32x8>(v, f, keep, w3, g3, dt);
+}
+
+/// Old name of [`predict_positions::<f32>`](predict_positions).
+#[doc(hidden)]
+pub fn predict_positions_lanes(x: &mut [f32], x_prev: &mut [f32], v: &[f32], w3: &[f32], dt: f32) {
+    predict_positions::<f32>(x, x_prev, v, w3, dt);
+}
+
+/// Old name of [`predict_positions::<f32x8>`](predict_positions).
+#[doc(hidden)]
+pub fn predict_positions_x8(x: &mut [f32], x_prev: &mut [f32], v: &[f32], w3: &[f32], dt: f32) {
+    predict_positions::<f32x8>(x, x_prev, v, w3, dt);
+}
+
+/// Old name of [`update_velocities::<f32>`](update_velocities).
+#[doc(hidden)]
+pub fn update_velocities_lanes(
+    x: &[f32],
+    x_prev: &[f32],
+    x_pred: &[f32],
+    w3: &[f32],
+    v: &mut [f32],
+    dt: f32,
+) {
+    update_velocities::<f32>(x, x_prev, x_pred, w3, v, dt);
+}
+
+/// Old name of [`update_velocities::<f32x8>`](update_velocities).
+#[doc(hidden)]
 pub fn update_velocities_x8(
     x: &[f32],
     x_prev: &[f32],
@@ -1458,5 +1380,5 @@ pub fn update_velocities_x8(
     v: &mut [f32],
     dt: f32,
 ) {
-    update_velocities_par::<f32x8>(x, x_prev, x_pred, w3, v, dt);
+    update_velocities::<f32x8>(x, x_prev, x_pred, w3, v, dt);
 }

@@ -14,7 +14,8 @@
 //! zeros and NaNs differ.
 
 use core::ops::{Add, Div, Mul, Neg, Sub};
-use wide::f32x8;
+/// The eight-lane width (re-exported so that callers need no `wide` dependency).
+pub use wide::f32x8;
 
 /// A vector of `N` `f32` lanes (or one `f32`) with the operations the kernels use.
 pub trait Lanes:

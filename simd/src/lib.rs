@@ -2,9 +2,32 @@
 //!
 //! This crate knows nothing of scenes: it sees flat `f32` slices (node vectors packed
 //! as `x, y, z` triples, so node `i` occupies `3i..3i+3`) and `u32` index slices. The
-//! engine (`viscera`) owns the data and calls these kernels. Every kernel here is the
-//! scalar reference; the SIMD twins (same name with a lane suffix, e.g.
-//! `spring_forces_x8`) are measured against these as their oracle.
+//! engine (`viscera`) owns the data and calls these kernels.
+//!
+//! # Lane widths and twins
+//! Every hot kernel is one generic function over the lane width `L: `[`Lanes`]:
+//! `f32`, one element at a time (the scalar twin), or [`f32x8`], eight elements per
+//! instruction (the SIMD twin), e.g. `project_tets::<f32>(…)` and
+//! `project_tets::<f32x8>(…)`. Both widths perform the same IEEE operations in the same
+//! order, so they give the same bits (`tests/tests/kernels_equal.rs` pins every pair).
+//! The caller picks the width at one place (the core crate maps its `Kernels` setting
+//! onto `f32` or `f32x8` in `constraints/sweep.rs`). Where the two widths need names of
+//! their own (tests, benchmarks), the scalar one carries the bare name and the SIMD one
+//! `_x8`.
+//!
+//! - in [`kernels`], [`per_spring_forces`] (with [`gather_per_node`]),
+//!   [`project_tets`], [`project_strain_limits`], [`project_distances`] (Gauss–Seidel
+//!   over the colours of at least `min_colour` constraints, `0` for all),
+//!   [`predict_velocities`], [`predict_positions`], [`update_velocities`];
+//! - in [`jacobi`], [`jacobi::jacobi_tets`], [`jacobi::jacobi_strain_limits`],
+//!   [`jacobi::jacobi_distances`];
+//! - in [`contacts`], [`contacts::project_sphere_pairs`],
+//!   [`contacts::project_sphere_triangles`];
+//! - in [`colouring`], the one greedy colouring, [`Colouring`].
+//!
+//! The functions of this file are the plain-loop scalar references (the spring law,
+//! [`spring_force`], [`spring_forces`], [`maxwell_forces`] and the
+//! `*_reference` integration steps), the oracles the kernels are tested against.
 //!
 //! # The spring law
 //! A spring of rest length `l0` between nodes `i` and `j` has extension `e = l − l0` and
@@ -36,11 +59,15 @@ pub use colouring::{Colouring, Within};
 pub use contacts::{ContactConstants, ContactSet, MAX_PAIR_COLOURS};
 pub use jacobi::{JacobiPlan, JacobiScratch, JACOBI_PIECE};
 pub use kernels::{
-    gather_per_node, project_strain_limits, project_strain_limits_x8, project_tets,
-    project_tets_x8, spring_forces_per_spring, spring_forces_per_spring_x8, NodeAdjacency,
+    gather_per_node, node_factors, per_spring_forces, predict_positions, predict_velocities,
+    project_distances, project_strain_limits, project_tets, update_velocities, NodeAdjacency,
     ProjectState, Slack, StrainOut, StrainSet, TetOut, TetSet, PARALLEL_COLOUR,
 };
-pub use lanes::Lanes;
+pub use lanes::{f32x8, Lanes};
+
+// Old names kept until core/src/solver is moved to the new ones (merge step).
+#[doc(hidden)]
+pub use kernels::{spring_forces_per_spring, spring_forces_per_spring_x8};
 
 /// Per-substep constants of the projections.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -212,7 +239,8 @@ pub fn maxwell_forces(
     }
 }
 
-/// Velocity prediction with implicit node damping, for every node.
+/// Velocity prediction with implicit node damping, for every node: the plain-loop
+/// reference of [`predict_velocities`].
 ///
 /// For node `i` with inverse mass `w` (1/kg), damping `b0` (N·s/m), force `f` (N) and
 /// acceleration field `g` (m/s², applied to nodes with `w > 0` only):
@@ -227,7 +255,14 @@ pub fn maxwell_forces(
 /// constraint settle short, at `1 / (1 + dt w b0)` of the true deflection: the
 /// damping would act on a velocity that the constraint then cancels. Nodes with
 /// `w = 0` keep their velocity.
-pub fn predict_velocities(v: &mut [f32], w: &[f32], b0: &[f32], f: &[f32], g: [f32; 3], dt: f32) {
+pub fn predict_velocities_reference(
+    v: &mut [f32],
+    w: &[f32],
+    b0: &[f32],
+    f: &[f32],
+    g: [f32; 3],
+    dt: f32,
+) {
     for (((vi, fi), &wi), &bi) in v.chunks_exact_mut(3).zip(f.chunks_exact(3)).zip(w).zip(b0) {
         if wi > 0.0 {
             let keep = 1.0 / (1.0 + dt * wi * bi);
@@ -238,8 +273,15 @@ pub fn predict_velocities(v: &mut [f32], w: &[f32], b0: &[f32], f: &[f32], g: [f
     }
 }
 
-/// Position prediction: `x_prev ← x`, then `x ← x + dt v` for nodes with `w > 0`.
-pub fn predict_positions(x: &mut [f32], x_prev: &mut [f32], v: &[f32], w: &[f32], dt: f32) {
+/// Position prediction: `x_prev ← x`, then `x ← x + dt v` for nodes with `w > 0` (the
+/// plain-loop reference of [`predict_positions`]).
+pub fn predict_positions_reference(
+    x: &mut [f32],
+    x_prev: &mut [f32],
+    v: &[f32],
+    w: &[f32],
+    dt: f32,
+) {
     x_prev.copy_from_slice(x);
     for ((xi, vi), &wi) in x.chunks_exact_mut(3).zip(v.chunks_exact(3)).zip(w) {
         if wi > 0.0 {
@@ -250,14 +292,15 @@ pub fn predict_positions(x: &mut [f32], x_prev: &mut [f32], v: &[f32], w: &[f32]
     }
 }
 
-/// Velocity update at the end of a substep.
+/// Velocity update at the end of a substep (the plain-loop reference of
+/// [`update_velocities`]).
 ///
 /// Nodes with `w > 0` keep their predicted velocity plus the constraint correction:
 /// `v += (x − x_pred) / dt`, which equals `(x − x_prev) / dt` in exact arithmetic but,
 /// unlike it, does not lose the velocity to cancellation in `f32` when `dt` is small
 /// (a node no constraint moved keeps its velocity bit for bit). Nodes with `w = 0`
 /// (pinned, kinematic) get `v = (x − x_prev) / dt`.
-pub fn update_velocities(
+pub fn update_velocities_reference(
     x: &[f32],
     x_prev: &[f32],
     x_pred: &[f32],

@@ -49,8 +49,8 @@ proptest! {
         let b1: Vec<f32> = law[..m].iter().map(|l| l.3).collect();
         let p = k::SpringParams { a: &a, b: &b, rest: &rest, k1: &k1, k2: &k2, b1: &b1 };
         let (mut o1, mut o8) = (vec![0.0; 3 * m], vec![0.0; 3 * m]);
-        k::spring_forces_per_spring(&x, &v, &p, dashpot, &mut o1);
-        k::spring_forces_per_spring_x8(&x, &v, &p, dashpot, &mut o8);
+        k::per_spring_forces::<f32>(&x, &v, &p, dashpot, &mut o1);
+        k::per_spring_forces::<k::f32x8>(&x, &v, &p, dashpot, &mut o8);
         prop_assert_eq!(bits(&o1), bits(&o8));
         prop_assert!(o1.iter().all(|f| f.is_finite()));
         // The per-spring force is the documented scalar law on every spring.
@@ -88,8 +88,8 @@ proptest! {
             let (mut xx, mut imp, mut lam) = (x.clone(), vec![0.0f32; if record { 48 } else { 0 }], vec![0.0f32; m]);
             for _ in 0..3 {
                 let mut st = k::ProjectState { x: &mut xx, x_prev: &xp, w: &w, imp: &mut imp };
-                if simd { k::project_tets_x8(&mut st, &set, &mut lam, &cst, &mut Vec::new()) }
-                else { k::project_tets(&mut st, &set, &mut lam, &cst, &mut Vec::new()) }
+                if simd { k::project_tets::<k::f32x8>(&mut st, &set, &mut lam, &cst, &mut Vec::new(), 0) }
+                else { k::project_tets::<f32>(&mut st, &set, &mut lam, &cst, &mut Vec::new(), 0) }
             }
             (bits(&xx), bits(&imp), bits(&lam))
         };
@@ -124,8 +124,8 @@ proptest! {
                 let mut sl = k::Slack { reference: &reference, slack: &mut slack, record: first,
                                         moved: if first { 0.0 } else { moved }, eps: 1e-7 };
                 let mut st = k::ProjectState { x: &mut xx, x_prev: &xp, w: &w, imp: &mut imp };
-                if simd { k::project_strain_limits_x8(&mut st, &set, &mut lam, &cst, &mut Vec::new(), &mut sl) }
-                else { k::project_strain_limits(&mut st, &set, &mut lam, &cst, &mut Vec::new(), &mut sl) }
+                if simd { k::project_strain_limits::<k::f32x8>(&mut st, &set, &mut lam, &cst, &mut Vec::new(), &mut sl, 0) }
+                else { k::project_strain_limits::<f32>(&mut st, &set, &mut lam, &cst, &mut Vec::new(), &mut sl, 0) }
             }
             (bits(&xx), bits(&imp), bits(&lam))
         };
@@ -143,8 +143,8 @@ proptest! {
                 let set = k::StrainSet { backward, ..set };
                 let mut sl = k::Slack { reference: &[], slack: &mut slack, record: true, moved: 0.0, eps: 1e-7 };
                 let mut st = k::ProjectState { x: &mut xx, x_prev: &xp, w: &w, imp: &mut imp };
-                if simd { k::kernels::project_distances_x8(&mut st, &set, &mut lam, &cst, &mut Vec::new(), &mut sl) }
-                else { k::kernels::project_distances(&mut st, &set, &mut lam, &cst, &mut Vec::new(), &mut sl) }
+                if simd { k::kernels::project_distances::<k::f32x8>(&mut st, &set, &mut lam, &cst, &mut Vec::new(), &mut sl, 0) }
+                else { k::kernels::project_distances::<f32>(&mut st, &set, &mut lam, &cst, &mut Vec::new(), &mut sl, 0) }
             }
             (bits(&xx), bits(&imp), bits(&lam))
         };
@@ -162,28 +162,28 @@ proptest! {
         let (mut keep, mut w3, mut g3) = (vec![0.0; n3], vec![0.0; n3], vec![0.0; n3]);
         k::kernels::node_factors(&w, &b0, g, dt, &mut keep, &mut w3, &mut g3);
         let mut reference = v.clone();
-        k::predict_velocities(&mut reference, &w, &b0, &f, g, dt);
+        k::predict_velocities_reference(&mut reference, &w, &b0, &f, g, dt);
         let (mut a, mut b) = (v.clone(), v.clone());
-        k::kernels::predict_velocities_lanes(&mut a, &f, &keep, &w3, &g3, dt);
-        k::kernels::predict_velocities_x8(&mut b, &f, &keep, &w3, &g3, dt);
+        k::kernels::predict_velocities::<f32>(&mut a, &f, &keep, &w3, &g3, dt);
+        k::kernels::predict_velocities::<k::f32x8>(&mut b, &f, &keep, &w3, &g3, dt);
         prop_assert_eq!(bits(&reference), bits(&a));
         prop_assert_eq!(bits(&a), bits(&b));
 
         let (mut xr, mut pr) = (x.clone(), vec![0.0; n3]);
-        k::predict_positions(&mut xr, &mut pr, &v, &w, dt);
+        k::predict_positions_reference(&mut xr, &mut pr, &v, &w, dt);
         let (mut xa, mut pa) = (x.clone(), vec![0.0; n3]);
         let (mut xb, mut pb) = (x.clone(), vec![0.0; n3]);
-        k::kernels::predict_positions_lanes(&mut xa, &mut pa, &v, &w3, dt);
-        k::kernels::predict_positions_x8(&mut xb, &mut pb, &v, &w3, dt);
+        k::kernels::predict_positions::<f32>(&mut xa, &mut pa, &v, &w3, dt);
+        k::kernels::predict_positions::<k::f32x8>(&mut xb, &mut pb, &v, &w3, dt);
         prop_assert_eq!(bits(&xr), bits(&xa));
         prop_assert_eq!(bits(&xa), bits(&xb));
         prop_assert_eq!(bits(&pr), bits(&pb));
 
         let mut vr = v.clone();
-        k::update_velocities(&x, &xp, &f, &w, &mut vr, dt);
+        k::update_velocities_reference(&x, &xp, &f, &w, &mut vr, dt);
         let (mut va, mut vb) = (v.clone(), v.clone());
-        k::kernels::update_velocities_lanes(&x, &xp, &f, &w3, &mut va, dt);
-        k::kernels::update_velocities_x8(&x, &xp, &f, &w3, &mut vb, dt);
+        k::kernels::update_velocities::<f32>(&x, &xp, &f, &w3, &mut va, dt);
+        k::kernels::update_velocities::<k::f32x8>(&x, &xp, &f, &w3, &mut vb, dt);
         prop_assert_eq!(bits(&vr), bits(&va));
         prop_assert_eq!(bits(&va), bits(&vb));
     }
@@ -426,10 +426,10 @@ proptest! {
             for _ in 0..3 {
                 let mut st = k::ProjectState { x: &mut xs, x_prev: &xp, w: &w, imp: &mut imp };
                 match (triangles, simd) {
-                    (true, false) => k::contacts::project_sphere_triangles(&mut st, &set, &mut lam, &kc),
-                    (true, true) => k::contacts::project_sphere_triangles_x8(&mut st, &set, &mut lam, &kc),
-                    (false, false) => k::contacts::project_sphere_pairs(&mut st, &set, &mut lam, &kc),
-                    (false, true) => k::contacts::project_sphere_pairs_x8(&mut st, &set, &mut lam, &kc),
+                    (true, false) => k::contacts::project_sphere_triangles::<f32>(&mut st, &set, &mut lam, &kc),
+                    (true, true) => k::contacts::project_sphere_triangles::<k::f32x8>(&mut st, &set, &mut lam, &kc),
+                    (false, false) => k::contacts::project_sphere_pairs::<f32>(&mut st, &set, &mut lam, &kc),
+                    (false, true) => k::contacts::project_sphere_pairs::<k::f32x8>(&mut st, &set, &mut lam, &kc),
                 }
             }
             (xs, imp, lam)
@@ -504,9 +504,9 @@ fn a_sphere_through_a_face_is_pushed_back() {
             imp: &mut [],
         };
         if simd {
-            k::contacts::project_sphere_triangles_x8(&mut st, &set, &mut lam, &kc);
+            k::contacts::project_sphere_triangles::<k::f32x8>(&mut st, &set, &mut lam, &kc);
         } else {
-            k::contacts::project_sphere_triangles(&mut st, &set, &mut lam, &kc);
+            k::contacts::project_sphere_triangles::<f32>(&mut st, &set, &mut lam, &kc);
         }
         assert!(
             (xs[11] - 0.002).abs() < 1e-7,

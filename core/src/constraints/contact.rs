@@ -32,7 +32,7 @@
 //! primitive can move in a frame; the narrow phase runs in every iteration on those
 //! candidates.
 
-use super::sweep::Kernels;
+use super::sweep::{with_lanes, Kernels};
 use super::SubstepCtx;
 use crate::geometry::collide::closest_point_on_triangle;
 use glam::Vec3;
@@ -376,16 +376,10 @@ impl Contacts {
             serial_from: pp.triangle_colours.serial_from,
         };
         use viscera_simd::contacts as kc;
-        match kernels {
-            Kernels::Scalar => {
-                kc::project_sphere_pairs(&mut st, &ss, lam_s, &k);
-                kc::project_sphere_triangles(&mut st, &tri, lam_t, &k);
-            }
-            Kernels::Simd => {
-                kc::project_sphere_pairs_x8(&mut st, &ss, lam_s, &k);
-                kc::project_sphere_triangles_x8(&mut st, &tri, lam_t, &k);
-            }
-        }
+        with_lanes!(kernels, L => {
+            kc::project_sphere_pairs::<L>(&mut st, &ss, lam_s, &k);
+            kc::project_sphere_triangles::<L>(&mut st, &tri, lam_t, &k);
+        });
     }
 
     /// Number of contacts carrying load (λ > 0).

@@ -12,7 +12,7 @@
 //! The multiplier is clamped to its sign each iteration, so a limit that was pushed
 //! earlier in the substep can let go again when the edge relaxes.
 
-use super::sweep::{Kernels, Solver};
+use super::sweep::{with_lanes, Kernels, Solver};
 use super::SubstepCtx;
 use glam::Vec3;
 
@@ -288,28 +288,14 @@ impl StrainLimits {
         let (lam, scratch) = (&mut self.lambdas, &mut self.scratch);
         for part in parts(solver, backward).into_iter().flatten() {
             match part {
-                Part::GaussSeidel { min_colour: min } => match (kernels, bilateral) {
-                    (Kernels::Scalar, true) => {
-                        kn::project_distances_colours(
-                            &mut st, &set, lam, &k, scratch, &mut sl, min,
-                        );
+                Part::GaussSeidel { min_colour: min } => with_lanes!(kernels, L => {
+                    let (st, sl) = (&mut st, &mut sl);
+                    if bilateral {
+                        kn::project_distances::<L>(st, &set, lam, &k, scratch, sl, min);
+                    } else {
+                        kn::project_strain_limits::<L>(st, &set, lam, &k, scratch, sl, min);
                     }
-                    (Kernels::Simd, true) => {
-                        kn::project_distances_colours_x8(
-                            &mut st, &set, lam, &k, scratch, &mut sl, min,
-                        );
-                    }
-                    (Kernels::Scalar, false) => {
-                        kn::project_strain_limits_colours(
-                            &mut st, &set, lam, &k, scratch, &mut sl, min,
-                        );
-                    }
-                    (Kernels::Simd, false) => {
-                        kn::project_strain_limits_colours_x8(
-                            &mut st, &set, lam, &k, scratch, &mut sl, min,
-                        );
-                    }
-                },
+                }),
                 Part::Jacobi => {
                     let jp = &mut self.jacobi;
                     if !jp.is_for(solver) {
@@ -322,20 +308,13 @@ impl StrainLimits {
                     }
                     let (plan, js) = (&jp.plan, &mut jp.scratch);
                     use viscera_simd::jacobi as jc;
-                    match (kernels, bilateral) {
-                        (Kernels::Scalar, true) => {
-                            jc::jacobi_distances(&mut st, &set, lam, &k, plan, js)
+                    with_lanes!(kernels, L => {
+                        if bilateral {
+                            jc::jacobi_distances::<L>(&mut st, &set, lam, &k, plan, js);
+                        } else {
+                            jc::jacobi_strain_limits::<L>(&mut st, &set, lam, &k, plan, js);
                         }
-                        (Kernels::Simd, true) => {
-                            jc::jacobi_distances_x8(&mut st, &set, lam, &k, plan, js)
-                        }
-                        (Kernels::Scalar, false) => {
-                            jc::jacobi_strain_limits(&mut st, &set, lam, &k, plan, js)
-                        }
-                        (Kernels::Simd, false) => {
-                            jc::jacobi_strain_limits_x8(&mut st, &set, lam, &k, plan, js)
-                        }
-                    }
+                    })
                 }
             }
         }

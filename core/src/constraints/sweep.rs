@@ -9,7 +9,9 @@
 //! [`parts`] gives them in the order a sweep runs them: Gauss–Seidel first, and for a
 //! backward sweep (the colours last to first, which a symmetric sweep appends to a
 //! forward one) Jacobi first, so that a forward sweep and a backward one make a
-//! palindrome. Each kind maps a part onto its own scalar or eight-lane kernel.
+//! palindrome. Each kind maps a part onto its own kernel, generic over the lane
+//! width, and [`with_lanes!`](with_lanes) turns the [`Kernels`] setting into that
+//! width (`f32` or `viscera_simd::f32x8`), here and nowhere else.
 
 /// How the projection sweeps solve the internal constraints (an island's spring
 /// constraints, strain limits and tet volumes; see [`crate::solver`], "Solver
@@ -54,6 +56,26 @@ pub enum Kernels {
     #[default]
     Simd,
 }
+
+/// Run `$body` with `$L` the lane type that `$kernels` (a [`Kernels`]) names: `f32` for
+/// [`Kernels::Scalar`], `viscera_simd::f32x8` for [`Kernels::Simd`]. The one place
+/// where the setting becomes a lane width; a caller writes
+/// `with_lanes!(kernels, L => kn::project_tets::<L>(…))`.
+macro_rules! with_lanes {
+    ($kernels:expr, $L:ident => $body:expr) => {
+        match $kernels {
+            $crate::constraints::sweep::Kernels::Scalar => {
+                type $L = f32;
+                $body
+            }
+            $crate::constraints::sweep::Kernels::Simd => {
+                type $L = ::viscera_simd::f32x8;
+                $body
+            }
+        }
+    };
+}
+pub(crate) use with_lanes;
 
 /// One part of a sweep (see the [module docs](self)).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -31,7 +31,7 @@
 //! moving its corners onto the rest shape throws them through it (a grasper swept
 //! through the liver at 10 m/s turned the gallbladder beside it inside out).
 
-use super::sweep::{Kernels, Solver};
+use super::sweep::{with_lanes, Kernels, Solver};
 use super::SubstepCtx;
 use glam::{Mat3, Quat, Vec3};
 
@@ -252,14 +252,9 @@ impl TetVolumes {
         let (lam, scratch) = (&mut self.lambdas, &mut self.scratch);
         for part in parts(solver, false).into_iter().flatten() {
             match part {
-                Part::GaussSeidel { min_colour: min } => match kernels {
-                    Kernels::Scalar => {
-                        kn::project_tets_colours(&mut st, &set, lam, &k, scratch, min)
-                    }
-                    Kernels::Simd => {
-                        kn::project_tets_colours_x8(&mut st, &set, lam, &k, scratch, min)
-                    }
-                },
+                Part::GaussSeidel { min_colour: min } => with_lanes!(kernels, L => {
+                    kn::project_tets::<L>(&mut st, &set, lam, &k, scratch, min)
+                }),
                 Part::Jacobi => {
                     let jp = &mut self.jacobi;
                     if !jp.is_for(solver) {
@@ -275,10 +270,7 @@ impl TetVolumes {
                     }
                     let (plan, js) = (&jp.plan, &mut jp.scratch);
                     use viscera_simd::jacobi as jc;
-                    match kernels {
-                        Kernels::Scalar => jc::jacobi_tets(&mut st, &set, lam, &k, plan, js),
-                        Kernels::Simd => jc::jacobi_tets_x8(&mut st, &set, lam, &k, plan, js),
-                    }
+                    with_lanes!(kernels, L => jc::jacobi_tets::<L>(&mut st, &set, lam, &k, plan, js))
                 }
             }
         }
