@@ -10,8 +10,8 @@
 //! backward sweep (the colours last to first, which a symmetric sweep appends to a
 //! forward one) Jacobi first, so that a forward sweep and a backward one make a
 //! palindrome. Each kind maps a part onto its own kernel, generic over the lane
-//! width, and [`with_lanes!`](with_lanes) turns the [`Kernels`] setting into that
-//! width (`f32` or `viscera_simd::f32x8`), here and nowhere else.
+//! width, and the crate-private macro `with_lanes!` turns the [`Kernels`] setting
+//! into that width (`f32` or `viscera_simd::f32x8`), here and nowhere else.
 
 /// How the projection sweeps solve the internal constraints (an island's spring
 /// constraints, strain limits and tet volumes; see [`crate::solver`], "Solver
