@@ -1,6 +1,6 @@
 //! The hot kernels, each written once over [`Lanes`] and public as that generic
 //! function: the lane width is the type parameter, `f32` (one element at a time, the
-//! scalar twin) or [`f32x8`] (eight per instruction, the SIMD twin), e.g.
+//! scalar twin) or [`f32x8`](crate::f32x8) (eight per instruction, the SIMD twin), e.g.
 //! `project_tets::<f32>(…)` and `project_tets::<f32x8>(…)`. The two give bit-identical
 //! results (see [`crate::lanes`]).
 //!
@@ -43,7 +43,6 @@
 
 use crate::lanes::{Lanes, V3};
 use crate::{SpringParams, SubstepConstants};
-use wide::f32x8;
 
 /// Which nodes each spring touches, inverted: for every node, its springs.
 ///
@@ -283,7 +282,7 @@ fn sub_params<'a>(p: &SpringParams<'a>, lo: usize, hi: usize) -> SpringParams<'a
 /// Per-spring force on each spring's first node (N), packed `x, y, z` per spring into
 /// `out` (`3 × springs` values): the cubic-then-linear law plus, when `dashpot`, the
 /// `b1` dashpot; 0 for a zero-length spring. `L` is the lane width (`f32` or
-/// [`f32x8`]: the same bits). Sum the result per node with [`gather_per_node`].
+/// [`f32x8`](crate::f32x8): the same bits). Sum the result per node with [`gather_per_node`].
 pub fn per_spring_forces<L: Lanes>(
     x: &[f32],
     v: &[f32],
@@ -558,7 +557,7 @@ fn colour_taken(ci: usize, len: usize, serial_from: usize, min: usize) -> bool {
 /// included; a larger one leaves the overflow colour and the shorter colours for a
 /// Jacobi pass (see [`crate::jacobi`]). `scratch` holds the blocks of a colour computed
 /// in parallel (see [`PARALLEL_COLOUR`]); it grows once and is reused. `L` is the lane
-/// width (`f32` or [`f32x8`]: the same bits).
+/// width (`f32` or [`f32x8`](crate::f32x8): the same bits).
 pub fn project_tets<L: Lanes>(
     st: &mut ProjectState<'_>,
     set: &TetSet<'_>,
@@ -1068,7 +1067,7 @@ fn project_strain_limits_impl<L: Lanes, const BI: bool>(
 /// Only the colours of at least `min_colour` limits are taken (`0`: every colour, the
 /// overflow colour included; the rest are left for a Jacobi pass, see
 /// [`crate::jacobi`]); the slack bookkeeping covers the blocks it projects. `L` is the
-/// lane width (`f32` or [`f32x8`]: the same bits).
+/// lane width (`f32` or [`f32x8`](crate::f32x8): the same bits).
 pub fn project_strain_limits<L: Lanes>(
     st: &mut ProjectState<'_>,
     set: &StrainSet<'_>,
@@ -1161,7 +1160,7 @@ fn predict_velocities_impl<L: Lanes>(
 /// packed arrays with the factors of [`node_factors`]; the same numbers as
 /// [`crate::predict_velocities_reference`]. Elementwise, so split in fixed blocks
 /// across the pool when long (the same bits). `L` is the lane width (`f32` or
-/// [`f32x8`]: the same bits).
+/// [`f32x8`](crate::f32x8): the same bits).
 pub fn predict_velocities<L: Lanes>(
     v: &mut [f32],
     f: &[f32],
@@ -1211,7 +1210,7 @@ fn predict_positions_impl<L: Lanes>(
 
 /// Position prediction `x_prev ← x`, `x ← x + dt v` on movable nodes (`w3 > 0`); the
 /// same numbers as [`crate::predict_positions_reference`]. Split in fixed blocks across
-/// the pool when long. `L` is the lane width (`f32` or [`f32x8`]: the same bits).
+/// the pool when long. `L` is the lane width (`f32` or [`f32x8`](crate::f32x8): the same bits).
 pub fn predict_positions<L: Lanes>(
     x: &mut [f32],
     x_prev: &mut [f32],
@@ -1263,7 +1262,7 @@ fn update_velocities_impl<L: Lanes>(
 /// End-of-substep velocities: `v + (x − x_pred) / dt` on movable nodes,
 /// `(x − x_prev) / dt` on the others; the same numbers as
 /// [`crate::update_velocities_reference`]. Split in fixed blocks across the pool when
-/// long. `L` is the lane width (`f32` or [`f32x8`]: the same bits).
+/// long. `L` is the lane width (`f32` or [`f32x8`](crate::f32x8): the same bits).
 pub fn update_velocities<L: Lanes>(
     x: &[f32],
     x_prev: &[f32],
@@ -1289,96 +1288,4 @@ pub fn update_velocities<L: Lanes>(
     } else {
         update_velocities_impl::<L>(x, x_prev, x_pred, w3, v, dt);
     }
-}
-
-// Old names kept until core/src/solver is moved to the new ones (merge step).
-// `core/src/solver/step.rs` still calls these; each forwards to the generic kernel
-// with the lane width its name says. Remove the block once it calls the generic ones.
-
-/// Old name of [`per_spring_forces::<f32>`](per_spring_forces).
-#[doc(hidden)]
-pub fn spring_forces_per_spring(
-    x: &[f32],
-    v: &[f32],
-    p: &SpringParams<'_>,
-    dashpot: bool,
-    out: &mut [f32],
-) {
-    per_spring_forces::<f32>(x, v, p, dashpot, out);
-}
-
-/// Old name of [`per_spring_forces::<f32x8>`](per_spring_forces).
-#[doc(hidden)]
-pub fn spring_forces_per_spring_x8(
-    x: &[f32],
-    v: &[f32],
-    p: &SpringParams<'_>,
-    dashpot: bool,
-    out: &mut [f32],
-) {
-    per_spring_forces::<f32x8>(x, v, p, dashpot, out);
-}
-
-/// Old name of [`predict_velocities::<f32>`](predict_velocities).
-#[doc(hidden)]
-pub fn predict_velocities_lanes(
-    v: &mut [f32],
-    f: &[f32],
-    keep: &[f32],
-    w3: &[f32],
-    g3: &[f32],
-    dt: f32,
-) {
-    predict_velocities::<f32>(v, f, keep, w3, g3, dt);
-}
-
-/// Old name of [`predict_velocities::<f32x8>`](predict_velocities).
-#[doc(hidden)]
-pub fn predict_velocities_x8(
-    v: &mut [f32],
-    f: &[f32],
-    keep: &[f32],
-    w3: &[f32],
-    g3: &[f32],
-    dt: f32,
-) {
-    predict_velocities::<f32x8>(v, f, keep, w3, g3, dt);
-}
-
-/// Old name of [`predict_positions::<f32>`](predict_positions).
-#[doc(hidden)]
-pub fn predict_positions_lanes(x: &mut [f32], x_prev: &mut [f32], v: &[f32], w3: &[f32], dt: f32) {
-    predict_positions::<f32>(x, x_prev, v, w3, dt);
-}
-
-/// Old name of [`predict_positions::<f32x8>`](predict_positions).
-#[doc(hidden)]
-pub fn predict_positions_x8(x: &mut [f32], x_prev: &mut [f32], v: &[f32], w3: &[f32], dt: f32) {
-    predict_positions::<f32x8>(x, x_prev, v, w3, dt);
-}
-
-/// Old name of [`update_velocities::<f32>`](update_velocities).
-#[doc(hidden)]
-pub fn update_velocities_lanes(
-    x: &[f32],
-    x_prev: &[f32],
-    x_pred: &[f32],
-    w3: &[f32],
-    v: &mut [f32],
-    dt: f32,
-) {
-    update_velocities::<f32>(x, x_prev, x_pred, w3, v, dt);
-}
-
-/// Old name of [`update_velocities::<f32x8>`](update_velocities).
-#[doc(hidden)]
-pub fn update_velocities_x8(
-    x: &[f32],
-    x_prev: &[f32],
-    x_pred: &[f32],
-    w3: &[f32],
-    v: &mut [f32],
-    dt: f32,
-) {
-    update_velocities::<f32x8>(x, x_prev, x_pred, w3, v, dt);
 }

@@ -65,10 +65,6 @@ pub use kernels::{
 };
 pub use lanes::{f32x8, Lanes};
 
-// Old names kept until core/src/solver is moved to the new ones (merge step).
-#[doc(hidden)]
-pub use kernels::{spring_forces_per_spring, spring_forces_per_spring_x8};
-
 /// Per-substep constants of the projections.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SubstepConstants {

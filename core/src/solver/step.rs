@@ -42,6 +42,7 @@ use super::sleep::SleepParams;
 use super::system::{StepPlan, System};
 use super::views::{each_island, Views};
 use super::{Kernels, Solver, SolverSettings, SpringMode};
+use crate::constraints::sweep::with_lanes;
 use crate::constraints::SubstepCtx;
 use glam::Vec3;
 
@@ -225,18 +226,10 @@ impl System {
             let x = bytemuck::cast_slice_mut(vw.x);
             let xp = bytemuck::cast_slice_mut(vw.xp);
             let dt = fr.dt;
-            match fr.kernels {
-                Kernels::Scalar => {
-                    viscera_simd::kernels::predict_velocities_lanes(
-                        v, f, vw.keep, vw.w3, vw.g3, dt,
-                    );
-                    viscera_simd::kernels::predict_positions_lanes(x, xp, v, vw.w3, dt);
-                }
-                Kernels::Simd => {
-                    viscera_simd::kernels::predict_velocities_x8(v, f, vw.keep, vw.w3, vw.g3, dt);
-                    viscera_simd::kernels::predict_positions_x8(x, xp, v, vw.w3, dt);
-                }
-            }
+            with_lanes!(fr.kernels, L => {
+                viscera_simd::kernels::predict_velocities::<L>(v, f, vw.keep, vw.w3, vw.g3, dt);
+                viscera_simd::kernels::predict_positions::<L>(x, xp, v, vw.w3, dt);
+            });
         };
         let views = Views::all(
             &mut self.nodes,
@@ -387,14 +380,9 @@ impl System {
         let v = bytemuck::cast_slice_mut(&mut nodes.velocities);
         let w3 = &self.node_factors.w3;
         let dt = fr.dt;
-        match fr.kernels {
-            Kernels::Scalar => {
-                viscera_simd::kernels::update_velocities_lanes(x, xp, xpred, w3, v, dt);
-            }
-            Kernels::Simd => {
-                viscera_simd::kernels::update_velocities_x8(x, xp, xpred, w3, v, dt);
-            }
-        }
+        with_lanes!(fr.kernels, L => {
+            viscera_simd::kernels::update_velocities::<L>(x, xp, xpred, w3, v, dt);
+        });
     }
 
     /// The attachments' targets become the next frame's start.

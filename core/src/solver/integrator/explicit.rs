@@ -8,11 +8,12 @@
 //! velocities ([`crate::solver::dashpot`]). Conditionally stable in the elastic part
 //! ([`crate::solver::bound`]); adaptive substepping keeps it inside.
 
+use crate::constraints::sweep::with_lanes;
 use crate::solver::island::Island;
 use crate::solver::step::Frame;
 use crate::solver::system::System;
 use crate::solver::views::Views;
-use crate::solver::{Dashpot, Kernels};
+use crate::solver::Dashpot;
 use glam::Vec3;
 
 /// Split each island's dashpots between the explicit force and the implicit solve
@@ -49,14 +50,9 @@ pub(super) fn forces(fr: &Frame, isl: &mut Island, vw: &mut Views<'_>) {
                 sp.b1 = &isl.dashpot_split.b1_explicit;
             }
             let out = &mut isl.per_spring;
-            match fr.kernels {
-                Kernels::Scalar => {
-                    viscera_simd::spring_forces_per_spring(x, v, &sp, p.dashpots, out);
-                }
-                Kernels::Simd => {
-                    viscera_simd::spring_forces_per_spring_x8(x, v, &sp, p.dashpots, out);
-                }
-            }
+            with_lanes!(fr.kernels, L => {
+                viscera_simd::kernels::per_spring_forces::<L>(x, v, &sp, p.dashpots, out);
+            });
             viscera_simd::gather_per_node(&isl.spring_adjacency, out, ext, f);
         } else if !ext.is_empty() {
             f.copy_from_slice(ext);
