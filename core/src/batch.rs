@@ -8,7 +8,13 @@
 //! take them in. The work is split over the worlds, not inside them: it pays when there
 //! are at least as many worlds as threads.
 //!
+//! `step_scenes` (the embedded scenes, driven by their scripts) needs the `scenes`
+//! feature (or `tooling`); the rest is the engine's. The example builds its worlds
+//! from an embedded scene, so it runs with that feature:
+//!
 //! ```
+//! # #[cfg(feature = "scenes")]
+//! # {
 //! use viscera::batch;
 //! use viscera::scenes::{build_scene, SceneName};
 //!
@@ -16,8 +22,10 @@
 //! let mut worlds: Vec<_> = (0..4).map(|_| beam.world().clone()).collect();
 //! batch::step_all(&mut worlds);
 //! assert!(worlds.iter().all(|w| w.frame() == 1));
+//! # }
 //! ```
 
+#[cfg(feature = "scenes")]
 use crate::scenes::Scene;
 use crate::World;
 use rayon::prelude::*;
@@ -42,6 +50,9 @@ where
 }
 
 /// Advance every scene one frame ([`Scene::advance`]: drive, then step), in parallel.
+///
+/// Needs the `scenes` feature (or `tooling`).
+#[cfg(feature = "scenes")]
 pub fn step_scenes(scenes: &mut [Scene]) {
     scenes.par_iter_mut().for_each(Scene::advance);
 }

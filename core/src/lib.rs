@@ -12,21 +12,38 @@
 //! - collision geometry (spatial hash, closest points): [`geometry::collide`];
 //! - the step: [`solver`];
 //! - tools, grasping and force feedback: [`tool`] and [`world`];
-//! - observables: [`world`]; files and pictures: [`output`];
-//! - mesh files in and out (Gmsh, TetGen, VTK, OBJ, STL) and their summary: [`io`];
-//! - whole scenes described in TOML files: [`scene_file`];
-//! - filling a closed surface with tets: [`geometry::tetrahedralize`];
+//! - observables: [`world`];
+//! - many worlds stepped in parallel: [`batch`];
 //! - materials and their presets: [`material`].
+//!
+//! ## Cargo features: the engine and the tooling
+//!
+//! With no features (the default), the crate is the engine alone: the modules above,
+//! for a program that links viscera as a backend. Its dependency tree is
+//! `viscera-simd`, `glam`, `bytemuck`, `thiserror` and `rayon` (with theirs). The
+//! tooling is behind features, each named after what it enables; `tooling` turns all
+//! of them on (the `viscera` command, the tests and the benches use it):
+//!
+//! | feature | enables | adds the dependencies |
+//! |---|---|---|
+//! | `io` | mesh files in and out (Gmsh, TetGen, VTK, OBJ, STL) and their summary: `io` | |
+//! | `tetrahedralize` | filling a closed surface with tets: `geometry::tetrahedralize` | |
+//! | `scene-file` | whole scenes described in TOML files: `scene_file` (turns on `io`) | `toml`, `serde` |
+//! | `output` | files and pictures (VTK, ParaView series, the software rasteriser's PNG images): `output` | `png` |
+//! | `scenes` | the embedded scenes (the default liver scene, the beam): `scenes`, and [`batch`]'s `step_scenes` | |
+//! | `experiments` | the seed's experiments: `experiments` (turns on `scenes`) | |
+//! | `tooling` | all of the above | |
 //!
 //! A user guide (scenes in Rust and in files, bringing your own mesh, choosing
 //! parameters, force feedback, outputs) is `docs/guide.md`; the scene-file format is
 //! `docs/scene-format.md`, the C API `docs/c-api.md`.
 //!
 //! Layers, each using only those below it: [`data`] and [`geometry`] →
-//! [`constraints`] → [`solver`] → [`tool`], [`builder`] and [`world`] →
-//! [`output`], [`experiments`] and [`scenes`] → [`batch`] (many scenes stepped in
-//! parallel). Beside them, [`io`] uses only [`geometry`], and [`scene_file`] builds on
-//! [`io`], [`builder`] and [`world`].
+//! [`constraints`] → [`solver`] → [`tool`], [`builder`] and [`world`] → [`batch`]
+//! (many worlds stepped in parallel). The tooling sits on top: `output`,
+//! `experiments` and `scenes` on [`world`] (and `batch::step_scenes` on `scenes`);
+//! `io` uses only [`geometry`] and [`data`], and `scene_file` builds on `io`,
+//! [`builder`] and [`world`].
 //!
 //! Units are SI throughout (m, kg, s, N).
 //!
@@ -49,12 +66,17 @@ pub mod batch;
 pub mod builder;
 pub mod constraints;
 pub mod data;
+#[cfg(feature = "experiments")]
 pub mod experiments;
 pub mod geometry;
+#[cfg(feature = "io")]
 pub mod io;
 pub mod material;
+#[cfg(feature = "output")]
 pub mod output;
+#[cfg(feature = "scene-file")]
 pub mod scene_file;
+#[cfg(feature = "scenes")]
 pub mod scenes;
 pub mod solver;
 pub mod tool;

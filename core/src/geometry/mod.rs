@@ -6,6 +6,8 @@
 pub mod collide;
 mod mesh;
 pub mod procedural;
+// Tooling: the `tetrahedralize` feature (or `tooling`).
+#[cfg(feature = "tetrahedralize")]
 pub mod tetrahedralize;
 
 pub use mesh::{TetMesh, TriMesh};

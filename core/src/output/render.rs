@@ -1116,6 +1116,8 @@ mod tests {
         assert!(tool > 50, "tool covers {tool} pixels");
     }
 
+    // The embedded default scene: with `output` alone (no `scenes`) these two are left out.
+    #[cfg(feature = "scenes")]
     #[test]
     fn default_scene_picture() {
         let scene = crate::scenes::DefaultScene::new();
@@ -1153,6 +1155,7 @@ mod tests {
     /// A strip of the scripted drag (rest, 2 s, 3 s, 5 s), same framing throughout:
     /// `VISCERA_RENDER_OUT=/tmp/strip.png cargo test -p viscera --lib -- --ignored
     /// default_scene_strip`.
+    #[cfg(feature = "scenes")]
     #[test]
     #[ignore = "steps the default scene for 5 s; writes a picture when asked"]
     fn default_scene_strip() {
