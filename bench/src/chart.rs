@@ -12,38 +12,21 @@
 //! points whose run did not stay finite (infinite error) or whose time is not finite
 //! and positive are left out; an error of exactly 0 is drawn at the axis' left edge.
 //!
-//! The text is set in DejaVu Sans, embedded in the binary (`bench/assets/`, licence
-//! beside it), so no system font is needed.
-
-use std::sync::OnceLock;
+//! The text is set in DejaVu Sans, embedded in the binary ([`viscera_lab::font`],
+//! `lab/assets/`, licence beside it), so no system font is needed.
 
 use plotters::coord::Shift;
 use plotters::element::{Drawable, PointCollection};
 use plotters::prelude::*;
-use plotters::style::FontStyle;
 use plotters_backend::{BackendCoord, DrawingErrorKind};
+use viscera_lab::font::{font, FAMILY};
 
 use crate::sweep::{pareto, scene_names, Point, Sweep, BUDGETS};
-
-/// DejaVu Sans (Bitstream Vera licence, see `bench/assets/LICENSE`).
-static FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
-/// The font family name the chart registers and uses.
-pub(crate) const FAMILY: &str = "sans-serif";
 
 /// Width of the chart (pixels).
 pub const WIDTH: u32 = 1400;
 /// Height of the chart (pixels).
 pub const HEIGHT: u32 = 900;
-
-/// Registers the embedded font once.
-pub(crate) fn font() -> Result<(), String> {
-    static DONE: OnceLock<Result<(), String>> = OnceLock::new();
-    DONE.get_or_init(|| {
-        plotters::style::register_font(FAMILY, FontStyle::Normal, FONT)
-            .map_err(|_| "the embedded DejaVu Sans font does not load".to_string())
-    })
-    .clone()
-}
 
 /// The colour of a scene (by its position in the sweep).
 fn scene_colour(k: usize) -> RGBColor {

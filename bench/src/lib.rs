@@ -1,14 +1,15 @@
 //! Benchmark support for viscera: the scenes the benches step, built outside the
 //! timed loops.
+//!
+//! The liver comparison, the calibration, the held-out check and the line plots live
+//! in `viscera-lab` (shared with the `viscera` command); they are re-exported here
+//! under their old paths.
 
-pub mod calibrate;
-pub mod held_out;
-pub mod liver_fem;
+pub use viscera_lab::{calibrate, held_out, liver_fem, plot};
 
 pub mod sweep;
 
 pub mod chart;
-pub mod plot;
 
 use glam::Vec3;
 use viscera::experiments::{cube_material, cube_scene};

@@ -119,9 +119,9 @@ pub(crate) fn experiment(
         }
         if let Some(path) = plot {
             let path = per_experiment(path, name == "all", n, "png");
-            let png = viscera_bench::plot::experiment_figure(&ex)
+            let png = viscera_lab::plot::experiment_figure(&ex)
                 .ok_or_else(|| format!("experiment {n} has no curve to plot"))
-                .and_then(|fig| viscera_bench::plot::figure_png(&fig));
+                .and_then(|fig| viscera_lab::plot::figure_png(&fig));
             let written = png.and_then(|bytes| {
                 std::fs::write(&path, bytes)
                     .map_err(|e| format!("cannot write {}: {e}", path.display()))

@@ -432,9 +432,9 @@ fn main() -> ExitCode {
             held_out,
             held_out_nodes,
         } => {
-            use viscera_bench::calibrate::{calibrate, CalibrationConfig};
+            use viscera_lab::calibrate::{calibrate, CalibrationConfig};
             if held_out {
-                use viscera_bench::held_out::{held_out, Case};
+                use viscera_lab::held_out::{held_out, Case};
                 return match held_out(&Case::standard(), verbose) {
                     Ok(h) => {
                         if json {

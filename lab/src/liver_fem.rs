@@ -389,23 +389,33 @@ impl Variant {
     }
 }
 
-/// The mesh, its node sets and the measures' scales (crate-visible: the sweep's liver
-/// scene, `crate::sweep`, and the calibration, `crate::calibrate`, are built on it).
-pub(crate) struct Setup {
-    pub(crate) mesh: TetMesh,
-    pub(crate) fixed: Vec<u32>,
-    pub(crate) loaded: Vec<u32>,
-    pub(crate) surface: Vec<u32>,
+/// The mesh, its node sets and the measures' scales (public for the bench crate: the
+/// sweep's liver scene, `viscera_bench::sweep`, and the calibration,
+/// [`crate::calibrate`], are built on it).
+pub struct Setup {
+    /// The procedural liver centred at the origin.
+    pub mesh: TetMesh,
+    /// The fixed nodes (the right part), ascending.
+    pub fixed: Vec<u32>,
+    /// The loaded nodes (the left lobe's tip), ascending.
+    pub loaded: Vec<u32>,
+    /// The surface nodes the measures run over, ascending.
+    pub surface: Vec<u32>,
     edges: usize,
     pub(crate) mean_edge: f64,
-    pub(crate) largest: f64,
+    /// The organ's largest dimension (m).
+    pub largest: f64,
     extent: [f64; 3],
     fixed_below: f32,
     loaded_above: f32,
 }
 
 impl Setup {
-    pub(crate) fn new(cfg: &Config) -> Result<Self, String> {
+    /// The set-up of `cfg` (its mesh, supports and load region).
+    ///
+    /// # Errors
+    /// If the fractions are outside `[0, 1)`, the regions overlap or hold too few nodes.
+    pub fn new(cfg: &Config) -> Result<Self, String> {
         if !(0.0..1.0).contains(&cfg.fixed_fraction) || !(0.0..1.0).contains(&cfg.loaded_fraction) {
             return Err("fixed_fraction and loaded_fraction must be in [0, 1)".into());
         }
@@ -471,11 +481,7 @@ impl Setup {
     }
 
     /// `(Q, mean distance, largest distance)` over the surface nodes (m).
-    pub(crate) fn measure(
-        &self,
-        positions: &[[f64; 3]],
-        reference: &[[f64; 3]],
-    ) -> (f64, f64, f64) {
+    pub fn measure(&self, positions: &[[f64; 3]], reference: &[[f64; 3]]) -> (f64, f64, f64) {
         let mut q = 0.0;
         let mut max = 0.0_f64;
         for &i in &self.surface {
@@ -525,7 +531,10 @@ fn fem_solve(
 }
 
 /// The FEM reference: the force (searched or given) and the solution.
-pub(crate) fn fem_reference(
+///
+/// # Errors
+/// If the FEM does not converge with either material, or the force search fails.
+pub fn fem_reference(
     setup: &Setup,
     cfg: &Config,
 ) -> Result<(f64, Vec<[f64; 3]>, FemReport), String> {
@@ -629,7 +638,8 @@ pub(crate) struct Run {
     stability_worst: f32,
 }
 
-pub(crate) fn smooth_step(u: f64) -> f32 {
+/// The smooth ramp `3u² − 2u³` of `u` clamped to `[0, 1]`, the load's rise.
+pub fn smooth_step(u: f64) -> f32 {
     let u = u.clamp(0.0, 1.0) as f32;
     u * u * (3.0 - 2.0 * u)
 }

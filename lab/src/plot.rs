@@ -10,7 +10,7 @@
 use plotters::prelude::*;
 use viscera::experiments::{Experiment, Param};
 
-use crate::chart::{font, FAMILY};
+use crate::font::{font, FAMILY};
 
 /// Width of a figure (px).
 pub const WIDTH: u32 = 1200;
