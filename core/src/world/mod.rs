@@ -20,7 +20,7 @@
 //! # Stepping and reading back
 //!
 //! A [`World`] comes from [`crate::SceneBuilder::build`] (or a scene file,
-//! [`crate::scene_file`]). Each call of [`World::step`] advances one frame of
+//! `scene_file`, with the `scene-file` feature). Each call of [`World::step`] advances one frame of
 //! `settings().frame_dt` seconds; between frames the caller changes the inputs
 //! (kinematic targets, external forces, attachment targets, tool poses, plane offsets)
 //! and reads the state: [`World::positions`] holds every node, bodies first in build
