@@ -14,7 +14,7 @@ import sys
 
 ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "core", "src")
 RANK = {
-    "data": 0, "geometry": 0, "material": 0,
+    "data": 0, "geometry": 0, "material": 0, "names": 0,
     "constraints": 1, "io": 1,
     "solver": 2,
     "tool": 3, "builder": 3, "world": 3,

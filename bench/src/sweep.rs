@@ -62,51 +62,9 @@ use crate::liver_fem::{self, fem_reference, smooth_step, FemReport, Setup};
 // The solver dimension.
 // ---------------------------------------------------------------------------------
 
-/// A solver variant of the projection.
-///
-/// The sweep's name for the engine's [`viscera::Solver`] (with the parsing and the
-/// report names); [`apply_solver`] is the one place that maps it onto
-/// [`SolverSettings`].
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum Solver {
-    /// Coloured Gauss–Seidel (the engine's default).
-    GaussSeidel,
-    /// Jacobi with mass-split averaging.
-    Jacobi,
-    /// Gauss–Seidel over long colours, Jacobi over the short ones.
-    Hybrid,
-}
-
-impl Solver {
-    /// All variants, in report order.
-    pub const ALL: [Self; 3] = [Self::GaussSeidel, Self::Jacobi, Self::Hybrid];
-
-    /// The name in the reports (`gauss_seidel`, `jacobi`, `hybrid`).
-    #[must_use]
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::GaussSeidel => "gauss_seidel",
-            Self::Jacobi => "jacobi",
-            Self::Hybrid => "hybrid",
-        }
-    }
-}
-
-impl std::str::FromStr for Solver {
-    type Err = String;
-
-    /// `gauss_seidel` (or `gauss-seidel`, `gs`), `jacobi`, `hybrid`.
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s.trim().to_ascii_lowercase().as_str() {
-            "gauss_seidel" | "gauss-seidel" | "gs" => Ok(Self::GaussSeidel),
-            "jacobi" => Ok(Self::Jacobi),
-            "hybrid" => Ok(Self::Hybrid),
-            other => Err(format!(
-                "unknown solver `{other}` (expected gauss_seidel, jacobi or hybrid)"
-            )),
-        }
-    }
-}
+/// The solver variants the sweep crosses: the engine's own, with its names and parsing
+/// ([`viscera::names`]).
+pub use viscera::Solver;
 
 /// Puts `solver` into `settings` (the wiring point of the solver dimension).
 ///
@@ -114,11 +72,7 @@ impl std::str::FromStr for Solver {
 /// None today; kept fallible so a variant an engine build lacks can be refused by
 /// name.
 pub fn apply_solver(settings: &mut SolverSettings, solver: Solver) -> Result<(), String> {
-    settings.solver = match solver {
-        Solver::GaussSeidel => viscera::Solver::GaussSeidel,
-        Solver::Jacobi => viscera::Solver::Jacobi,
-        Solver::Hybrid => viscera::Solver::Hybrid,
-    };
+    settings.solver = solver;
     Ok(())
 }
 
@@ -137,29 +91,6 @@ pub struct Setting {
     pub solver: Solver,
     /// How the springs enter the step.
     pub spring_mode: SpringMode,
-}
-
-/// The name of a spring mode in the reports.
-#[must_use]
-pub fn mode_name(m: SpringMode) -> &'static str {
-    match m {
-        SpringMode::Explicit => "explicit",
-        SpringMode::Constraint => "constraint",
-    }
-}
-
-/// A spring mode from its report name (`explicit`, `constraint`).
-///
-/// # Errors
-/// Any other name.
-pub fn parse_mode(s: &str) -> Result<SpringMode, String> {
-    match s.trim().to_ascii_lowercase().as_str() {
-        "explicit" => Ok(SpringMode::Explicit),
-        "constraint" => Ok(SpringMode::Constraint),
-        other => Err(format!(
-            "unknown spring mode `{other}` (expected explicit or constraint)"
-        )),
-    }
 }
 
 /// A reference scene of the sweep.
@@ -236,7 +167,7 @@ pub struct Point {
     pub iterations: u32,
     /// Solver variant ([`Solver::name`]: `gauss_seidel` today).
     pub solver: &'static str,
-    /// Spring mode ([`mode_name`]).
+    /// Spring mode ([`SpringMode::name`]).
     pub spring_mode: &'static str,
     /// Wall-clock milliseconds per frame (the whole run over its frames).
     pub ms_per_frame: f64,
@@ -873,7 +804,7 @@ fn point(
         substeps: s.substeps,
         iterations: s.iterations,
         solver: s.solver.name(),
-        spring_mode: mode_name(s.spring_mode),
+        spring_mode: s.spring_mode.name(),
         ms_per_frame,
         error,
         fem_error,

@@ -53,8 +53,8 @@ pub(crate) fn batch(
             "count": count,
             "frames": frames,
             "threads": threads,
-            "kernels": kernels_name(s.kernels),
-            "spring_mode": spring_mode_name(s.spring_mode),
+            "kernels": s.kernels.name(),
+            "spring_mode": s.spring_mode.name(),
             "substeps": s.substeps,
             "iterations": s.iterations,
             "build_seconds": build_seconds,
@@ -68,7 +68,7 @@ pub(crate) fn batch(
         println!(
             "viscera batch: {count} x {name} ({} tissue nodes each), {frames} frames, {threads} threads, {} kernels, {} substeps, {} iterations",
             scenes[0].tissue_nodes(),
-            kernels_name(s.kernels),
+            s.kernels.name(),
             s.substeps,
             s.iterations
         );

@@ -1,7 +1,8 @@
 //! The `viscera` command: run the embedded default scene (or another embedded scene),
 //! step many scenes as a batch, or reproduce the seed paper's experiments.
 
-use clap::{Args, Parser, Subcommand, ValueEnum};
+use clap::builder::TypedValueParser as _;
+use clap::{Args, Parser, Subcommand};
 use serde_json::{json, Map, Value};
 use std::io::Write;
 use std::path::Path;
@@ -37,54 +38,13 @@ struct Cli {
     command: Command,
 }
 
-/// Which kernels the step uses.
-#[derive(Clone, Copy, Debug, ValueEnum)]
-enum KernelsArg {
-    /// One element at a time (the reference).
-    Scalar,
-    /// Eight elements per instruction.
-    Simd,
-}
-
-impl From<KernelsArg> for Kernels {
-    fn from(k: KernelsArg) -> Self {
-        match k {
-            KernelsArg::Scalar => Self::Scalar,
-            KernelsArg::Simd => Self::Simd,
-        }
-    }
-}
-
-fn kernels_name(k: Kernels) -> &'static str {
-    match k {
-        Kernels::Scalar => "scalar",
-        Kernels::Simd => "simd",
-    }
-}
-
-/// How the springs enter the step.
-#[derive(Clone, Copy, Debug, ValueEnum)]
-enum SpringModeArg {
-    /// Spring forces computed at each substep's start, in the prediction (the method's).
-    Explicit,
-    /// Each spring a compliant distance constraint projected with the others.
-    Constraint,
-}
-
-impl From<SpringModeArg> for SpringMode {
-    fn from(m: SpringModeArg) -> Self {
-        match m {
-            SpringModeArg::Explicit => Self::Explicit,
-            SpringModeArg::Constraint => Self::Constraint,
-        }
-    }
-}
-
-fn spring_mode_name(m: SpringMode) -> &'static str {
-    match m {
-        SpringMode::Explicit => "explicit",
-        SpringMode::Constraint => "constraint",
-    }
+/// The command-line parser of a settings enumeration: its names (listed by `--help`
+/// and in the error) parsed by the engine's own `FromStr` (`viscera::names`).
+fn setting<T>(names: &'static [&'static str]) -> impl clap::builder::TypedValueParser<Value = T>
+where
+    T: std::str::FromStr<Err = viscera::names::UnknownName> + Clone + Send + Sync + 'static,
+{
+    clap::builder::PossibleValuesParser::new(names).try_map(|s| s.parse::<T>())
 }
 
 /// Parallelism and solver overrides shared by `run` and `batch`.
@@ -95,8 +55,8 @@ struct SolverArgs {
     #[arg(long, value_name = "T")]
     threads: Option<usize>,
     /// Kernels: scalar or simd (default: the scene's, simd).
-    #[arg(long, value_enum)]
-    kernels: Option<KernelsArg>,
+    #[arg(long, value_parser = setting::<Kernels>(Kernels::NAMES))]
+    kernels: Option<Kernels>,
     /// Substeps per frame (default: the scene's, 8).
     #[arg(long, value_name = "S")]
     substeps: Option<u32>,
@@ -104,8 +64,8 @@ struct SolverArgs {
     #[arg(long, value_name = "I")]
     iterations: Option<u32>,
     /// Springs as explicit forces or as constraints (default: the scene's, explicit).
-    #[arg(long, value_enum, value_name = "MODE")]
-    spring_mode: Option<SpringModeArg>,
+    #[arg(long, value_name = "MODE", value_parser = setting::<SpringMode>(SpringMode::NAMES))]
+    spring_mode: Option<SpringMode>,
     /// Most substeps adaptive substepping may split a frame into (default: the
     /// scene's, 512); at or below --substeps it is off.
     #[arg(long, value_name = "S")]
@@ -116,7 +76,7 @@ impl SolverArgs {
     /// The settings `s` with these overrides.
     fn apply(&self, mut s: viscera::SolverSettings) -> viscera::SolverSettings {
         if let Some(k) = self.kernels {
-            s.kernels = k.into();
+            s.kernels = k;
         }
         if let Some(n) = self.substeps {
             s.substeps = n;
@@ -125,7 +85,7 @@ impl SolverArgs {
             s.iterations = n;
         }
         if let Some(m) = self.spring_mode {
-            s.spring_mode = m.into();
+            s.spring_mode = m;
         }
         if let Some(n) = self.max_substeps {
             s.max_substeps = n;

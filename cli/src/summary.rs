@@ -152,8 +152,8 @@ impl Tally {
         let (median_ms, p99) = (percentile(&self.ms, 0.5), percentile(&self.ms, 0.99));
         let fields = json!({
             "threads": rayon::current_num_threads(),
-            "kernels": crate::kernels_name(s.kernels),
-            "spring_mode": crate::spring_mode_name(s.spring_mode),
+            "kernels": s.kernels.name(),
+            "spring_mode": s.spring_mode.name(),
             "build_seconds": build_seconds,
             "nodes": world.nodes().len(),
             "springs": world.spring_count(),
@@ -235,7 +235,7 @@ impl Summary {
             1e3 * s.frame_dt,
             s.substeps,
             s.iterations,
-            crate::kernels_name(s.kernels),
+            s.kernels.name(),
             v["threads"]
         );
         let taken = &v["substeps_taken"];

@@ -72,6 +72,7 @@ pub mod geometry;
 #[cfg(feature = "io")]
 pub mod io;
 pub mod material;
+pub mod names;
 #[cfg(feature = "output")]
 pub mod output;
 #[cfg(feature = "scene-file")]

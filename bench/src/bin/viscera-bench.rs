@@ -71,8 +71,7 @@ struct AccuracyArgs {
     )]
     solvers: Vec<sweep::Solver>,
     /// Spring modes to sweep (comma separated: explicit, constraint).
-    #[arg(long, value_delimiter = ',', default_value = "explicit,constraint",
-          value_parser = sweep::parse_mode)]
+    #[arg(long, value_delimiter = ',', default_value = "explicit,constraint")]
     spring_modes: Vec<viscera::SpringMode>,
     /// Requested node count of the sweep's and the independence runs' liver.
     #[arg(long, default_value_t = sweep::LIVER_NODES)]

@@ -19,6 +19,11 @@
 /// are Gauss–Seidel in every variant, and a hollow organ's global surface volume is the
 /// same simultaneous update in every variant.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "snake_case")
+)]
 pub enum Solver {
     /// Coloured Gauss–Seidel: each colour's constraints see the corrections of the
     /// colours before them (the overflow colour one constraint at a time).
@@ -49,6 +54,11 @@ pub const HYBRID_MIN_COLOUR: usize = 32;
 /// so they give bit-identical results; the scalar path is the reference the SIMD
 /// path is tested against.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "snake_case")
+)]
 pub enum Kernels {
     /// One element at a time.
     Scalar,
@@ -56,6 +66,9 @@ pub enum Kernels {
     #[default]
     Simd,
 }
+
+crate::names::settings_names!(Solver, "solver", [GaussSeidel => "gauss_seidel", Jacobi => "jacobi", Hybrid => "hybrid"]);
+crate::names::settings_names!(Kernels, "kernels", [Scalar => "scalar", Simd => "simd"]);
 
 /// Run `$body` with `$L` the lane type that `$kernels` (a [`Kernels`]) names: `f32` for
 /// [`Kernels::Scalar`], `viscera_simd::f32x8` for [`Kernels::Simd`]. The one place

@@ -39,16 +39,16 @@ pub struct SettingsSpec {
     pub gravity: Option<Vec3Spec>,
     /// Dashpot integration; default `auto`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub dashpot: Option<DashpotSpec>,
+    pub dashpot: Option<crate::Dashpot>,
     /// Kernels; default `simd`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub kernels: Option<KernelsSpec>,
+    pub kernels: Option<crate::Kernels>,
     /// Spring mode; default `explicit`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub spring_mode: Option<SpringModeSpec>,
+    pub spring_mode: Option<crate::SpringMode>,
     /// Constraint solver; default `gauss_seidel`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub solver: Option<SolverSpec>,
+    pub solver: Option<crate::Solver>,
     /// Renumber each body's nodes in a spatial order at build time; default false.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub renumber_nodes: Option<bool>,
@@ -58,50 +58,6 @@ pub struct SettingsSpec {
     /// Worker threads a run asks for; default: one per core.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub threads: Option<usize>,
-}
-
-/// `settings.dashpot` ([`crate::Dashpot`]).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum DashpotSpec {
-    /// `auto`.
-    Auto,
-    /// `implicit`.
-    Implicit,
-    /// `explicit`.
-    Explicit,
-}
-
-/// `settings.kernels` ([`crate::Kernels`]).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum KernelsSpec {
-    /// `scalar`.
-    Scalar,
-    /// `simd`.
-    Simd,
-}
-
-/// `settings.spring_mode` ([`crate::SpringMode`]).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum SpringModeSpec {
-    /// `explicit`.
-    Explicit,
-    /// `constraint`.
-    Constraint,
-}
-
-/// `settings.solver` ([`crate::Solver`]).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum SolverSpec {
-    /// `gauss_seidel`.
-    GaussSeidel,
-    /// `jacobi`.
-    Jacobi,
-    /// `hybrid`.
-    Hybrid,
 }
 
 /// A [`crate::Material`] preset constructor.

@@ -4,13 +4,12 @@
 
 use super::error::{FieldPath, SceneFileError, Source};
 use super::spec::{
-    BodyKindSpec, BoundSpec, DashpotSpec, KernelsSpec, MaterialSpec, OrOff, Preset, RelativeTo,
-    RotationSpec, SceneFile, Selection, SettingsSpec, ShapeSpec, ShapeType, SolverSpec,
-    SpringModeSpec, ToolSpec,
+    BodyKindSpec, BoundSpec, MaterialSpec, OrOff, Preset, RelativeTo, RotationSpec, SceneFile,
+    Selection, SettingsSpec, ShapeSpec, ShapeType, ToolSpec,
 };
 use crate::geometry::procedural::MAX_SUBDIVISIONS;
 use crate::material::{Material, StrainLimit};
-use crate::solver::{Dashpot, Kernels, Solver, SolverSettings, SpringMode};
+use crate::solver::SolverSettings;
 use crate::tool::ToolDesc;
 use glam::{Quat, Vec3};
 use std::collections::BTreeSet;
@@ -67,24 +66,10 @@ pub(crate) fn solver_settings(src: &Source, spec: Option<&SettingsSpec>) -> R<So
         substeps: s.substeps.unwrap_or(d.substeps),
         iterations: s.iterations.unwrap_or(d.iterations),
         gravity: s.gravity.map_or(d.gravity, Vec3::from),
-        dashpot: s.dashpot.map_or(d.dashpot, |x| match x {
-            DashpotSpec::Auto => Dashpot::Auto,
-            DashpotSpec::Implicit => Dashpot::Implicit,
-            DashpotSpec::Explicit => Dashpot::Explicit,
-        }),
-        kernels: s.kernels.map_or(d.kernels, |x| match x {
-            KernelsSpec::Scalar => Kernels::Scalar,
-            KernelsSpec::Simd => Kernels::Simd,
-        }),
-        spring_mode: s.spring_mode.map_or(d.spring_mode, |x| match x {
-            SpringModeSpec::Explicit => SpringMode::Explicit,
-            SpringModeSpec::Constraint => SpringMode::Constraint,
-        }),
-        solver: s.solver.map_or(d.solver, |x| match x {
-            SolverSpec::GaussSeidel => Solver::GaussSeidel,
-            SolverSpec::Jacobi => Solver::Jacobi,
-            SolverSpec::Hybrid => Solver::Hybrid,
-        }),
+        dashpot: s.dashpot.unwrap_or(d.dashpot),
+        kernels: s.kernels.unwrap_or(d.kernels),
+        spring_mode: s.spring_mode.unwrap_or(d.spring_mode),
+        solver: s.solver.unwrap_or(d.solver),
         max_substeps: s.max_substeps.unwrap_or(d.max_substeps),
     };
     if let Err(e) = settings.validate() {

@@ -4,6 +4,11 @@ use glam::Vec3;
 
 /// How the spring dashpots `b1` are integrated.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "snake_case")
+)]
 pub enum Dashpot {
     /// Explicit where that is well inside its stability bound, implicit elsewhere: the
     /// springs at nodes whose explicit dashpot ratio exceeds
@@ -23,6 +28,11 @@ pub enum Dashpot {
 /// How the springs' elastic law and Kelvin–Voigt dashpot `b1` enter the step
 /// (docs/model.md, "Spring modes").
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(
+    feature = "serde",
+    derive(serde::Serialize, serde::Deserialize),
+    serde(rename_all = "snake_case")
+)]
 pub enum SpringMode {
     /// The method's own: the spring force is computed at the start of each substep and
     /// enters the prediction (the dashpots as the [`Dashpot`] mode says). Only
@@ -40,6 +50,9 @@ pub enum SpringMode {
 }
 
 pub use crate::constraints::sweep::{Kernels, Solver, HYBRID_MIN_COLOUR};
+
+crate::names::settings_names!(Dashpot, "dashpot mode", [Auto => "auto", Implicit => "implicit", Explicit => "explicit"]);
+crate::names::settings_names!(SpringMode, "spring mode", [Explicit => "explicit", Constraint => "constraint"]);
 
 /// How a frame is advanced.
 #[derive(Clone, Copy, Debug, PartialEq)]
