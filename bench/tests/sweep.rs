@@ -5,8 +5,8 @@
 use viscera::SpringMode;
 use viscera_bench::chart;
 use viscera_bench::sweep::{
-    apply_solver, csv, fastest_within, json, pareto, sweep, LiverCase, Point, Reference, Scene,
-    Solver, Sweep, SweepConfig, BUDGETS,
+    apply_solver, csv, fastest_within, json, pareto, sweep, LiverCase, Point, Reference, Solver,
+    Sweep, SweepConfig, SweepScene, BUDGETS,
 };
 
 fn small() -> SweepConfig {
@@ -217,12 +217,12 @@ fn configuration_errors_are_named() {
     }
     // The liver scene without its case.
     let cfg = SweepConfig {
-        scenes: vec![Scene::Liver],
+        scenes: vec![SweepScene::Liver],
         spring_modes: vec![SpringMode::Constraint],
         ..small()
     };
     assert!(sweep(&cfg, None).is_err());
     assert!("jacobi".parse::<Solver>().is_ok());
     assert!("newton".parse::<Solver>().is_err());
-    assert!("kidney".parse::<Scene>().is_err());
+    assert!("kidney".parse::<SweepScene>().is_err());
 }

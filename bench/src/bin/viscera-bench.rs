@@ -53,7 +53,7 @@ struct AccuracyArgs {
     png: Option<PathBuf>,
     /// Scenes to sweep (comma separated: beam, cube_creep, liver).
     #[arg(long, value_delimiter = ',', default_value = "beam,cube_creep,liver")]
-    scenes: Vec<sweep::Scene>,
+    scenes: Vec<sweep::SweepScene>,
     /// Beam node count.
     #[arg(long, default_value_t = 650)]
     nodes: usize,
@@ -262,7 +262,7 @@ fn accuracy(a: &AccuracyArgs) -> Result<(), String> {
             start.elapsed().as_secs_f64()
         );
     };
-    let wants_liver = cfg.scenes.contains(&sweep::Scene::Liver) || !a.no_independence;
+    let wants_liver = cfg.scenes.contains(&sweep::SweepScene::Liver) || !a.no_independence;
     let case = if wants_liver {
         let t = Instant::now();
         let c = sweep::LiverCase::new(a.liver_nodes)?;
