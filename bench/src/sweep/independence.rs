@@ -155,7 +155,7 @@ fn pbd_beam(nodes: usize) -> Result<BeamScene, String> {
 }
 
 /// The seed's independence claim on the beam of about `nodes` nodes (see the
-/// [module docs](self)), for viscera's method and for classic PBD: the free end's sag
+/// [module docs](crate::sweep)), for viscera's method and for classic PBD: the free end's sag
 /// after `cfg.seconds`.
 ///
 /// # Errors

@@ -12,7 +12,7 @@ pub const LIVER_WINDOW_FRAMES: usize = 30;
 pub const LIVER_RAMP_SECONDS: f64 = 0.5;
 
 /// The liver under load, set up once: the mesh, its fixed and loaded nodes, the load
-/// and the FEM solution under it (see the [module docs](self)).
+/// and the FEM solution under it (see the [module docs](crate::sweep)).
 pub struct LiverCase {
     setup: Setup,
     force: f64,
