@@ -83,56 +83,34 @@ fn mean_edge(p: &[Vec3]) -> f32 {
 }
 
 /// Check a closed surface: every edge in exactly two triangles traversed in opposite
-/// directions.
+/// directions ([`crate::geometry::measure::check_closed`]), as the body's error.
 fn check_closed(ctx: &Ctx<'_>, tris: &[[u32; 3]]) -> Result<(), BuildError> {
-    // (min, max, triangle, forward)
-    let mut half: Vec<(u32, u32, usize, bool)> = Vec::with_capacity(tris.len() * 3);
-    for (t, tri) in tris.iter().enumerate() {
-        for k in 0..3 {
-            let (a, b) = (tri[k], tri[(k + 1) % 3]);
-            half.push((a.min(b), a.max(b), t, a < b));
-        }
+    use crate::geometry::measure::SurfaceDefect;
+    match crate::geometry::measure::check_closed(tris) {
+        Ok(()) => Ok(()),
+        Err(SurfaceDefect::EdgeCount { edge, triangles: 1 }) => Err(BuildError::OpenSurface {
+            body: ctx.body,
+            name: ctx.name(),
+            edge,
+        }),
+        Err(SurfaceDefect::EdgeCount { edge, triangles }) => Err(BuildError::NonManifoldSurface {
+            body: ctx.body,
+            name: ctx.name(),
+            edge,
+            triangles,
+        }),
+        Err(SurfaceDefect::SameDirection {
+            edge,
+            triangles: [first, second],
+            forward,
+        }) => Err(BuildError::InconsistentWinding {
+            body: ctx.body,
+            name: ctx.name(),
+            triangle: second,
+            other: first,
+            edge: if forward { edge } else { [edge[1], edge[0]] },
+        }),
     }
-    half.sort_unstable();
-    let mut i = 0;
-    while i < half.len() {
-        let mut j = i + 1;
-        while j < half.len() && half[j].0 == half[i].0 && half[j].1 == half[i].1 {
-            j += 1;
-        }
-        let edge = [half[i].0, half[i].1];
-        match j - i {
-            1 => {
-                return Err(BuildError::OpenSurface {
-                    body: ctx.body,
-                    name: ctx.name(),
-                    edge,
-                })
-            }
-            2 => {
-                if half[i].3 == half[i + 1].3 {
-                    let e = if half[i].3 { edge } else { [edge[1], edge[0]] };
-                    return Err(BuildError::InconsistentWinding {
-                        body: ctx.body,
-                        name: ctx.name(),
-                        triangle: half[i + 1].2,
-                        other: half[i].2,
-                        edge: e,
-                    });
-                }
-            }
-            n => {
-                return Err(BuildError::NonManifoldSurface {
-                    body: ctx.body,
-                    name: ctx.name(),
-                    edge,
-                    triangles: n,
-                })
-            }
-        }
-        i = j;
-    }
-    Ok(())
 }
 
 /// The connected piece (by shared nodes) of every triangle, as a small integer.
@@ -469,15 +447,7 @@ pub(super) fn add_body(
             .iter()
             .map(|t| f64::from(six_volume_and_gradients(t.map(|i| positions[i as usize])).0) / 6.0)
             .sum(),
-        BodyKind::Hollow => {
-            tris.iter()
-                .map(|t| {
-                    let [a, bb, c] = t.map(|i| positions[i as usize].as_dvec3());
-                    a.cross(bb).dot(c)
-                })
-                .sum::<f64>()
-                / 6.0
-        }
+        BodyKind::Hollow => crate::geometry::measure::enclosed_volume(positions, &tris),
         BodyKind::Custom => 0.0,
     };
     if let (BodyKind::Hollow, Some(c)) = (kind, m.volume_compliance) {

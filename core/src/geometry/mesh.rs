@@ -32,8 +32,7 @@ impl TetMesh {
     /// If `t` or one of its indices is out of range.
     #[must_use]
     pub fn tet_volume(&self, t: usize) -> f32 {
-        let [a, b, c, d] = self.tets[t].map(|i| self.positions[i as usize]);
-        (b - a).cross(c - a).dot(d - a) / 6.0
+        super::measure::tet_volume(self.tets[t].map(|i| self.positions[i as usize]))
     }
 
     /// Sum of the signed volumes of all tets (m³).

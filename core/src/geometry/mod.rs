@@ -4,6 +4,7 @@
 //! nothing of masses, springs or constraints. The scene builder turns them into bodies.
 
 pub mod collide;
+pub mod measure;
 mod mesh;
 pub mod procedural;
 // Tooling: the `tetrahedralize` feature (or `tooling`).

@@ -19,3 +19,25 @@ pub use render::{
 };
 pub use volume::{write_vtk_frame, write_world_volumes, PvdSeries};
 pub use vtk::{write_vtk_polydata, write_world_surfaces};
+
+/// A file-name-safe form of a body name, for the outputs' file names: ASCII letters,
+/// digits, `-` and `_` kept, every other character `_`, at most 64 characters, and
+/// `body` for an empty name.
+pub(crate) fn file_stem(name: &str) -> String {
+    let s: String = name
+        .chars()
+        .take(64)
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    if s.is_empty() {
+        "body".to_owned()
+    } else {
+        s
+    }
+}

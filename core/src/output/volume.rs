@@ -12,6 +12,8 @@
 //! and writes the `.pvd` XML collection ParaView opens as one animated dataset (one
 //! `DataSet` per file, `timestep` in seconds, `part` per body).
 
+use super::file_stem;
+use crate::geometry::measure::tet_volume;
 use crate::World;
 use glam::Vec3;
 use std::fs::File;
@@ -30,31 +32,6 @@ fn finite(x: f32) -> f32 {
 /// Writes `v` as three numbers on a line.
 fn vec_line<W: Write>(w: &mut W, v: Vec3) -> io::Result<()> {
     writeln!(w, "{} {} {}", finite(v.x), finite(v.y), finite(v.z))
-}
-
-/// Signed volume of the tet with corners `p` (m³).
-fn tet_volume(p: [Vec3; 4]) -> f32 {
-    (p[1] - p[0]).cross(p[2] - p[0]).dot(p[3] - p[0]) / 6.0
-}
-
-/// A file-name-safe body name: ASCII letters, digits, `-`, `_` kept, the rest `_`.
-fn stem(name: &str) -> String {
-    let s: String = name
-        .chars()
-        .take(64)
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect();
-    if s.is_empty() {
-        "body".into()
-    } else {
-        s
-    }
 }
 
 /// Writes every solid body of `world` to `dir/NAME_volume_FRAME.vtk` (module docs)
@@ -94,7 +71,7 @@ pub fn write_world_volumes(
                 ),
             ));
         }
-        let mut name = stem(&body.name);
+        let mut name = file_stem(&body.name);
         if !used.insert(name.clone()) {
             name = format!("{name}_{b}");
             used.insert(name.clone());

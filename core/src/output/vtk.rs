@@ -19,6 +19,7 @@
 //! written as `%XX` (hex), which VTK's reader turns back into the byte, so a name
 //! such as `"von Mises"` survives. An empty name becomes `field`.
 
+use super::file_stem;
 use crate::World;
 use glam::Vec3;
 use std::collections::{HashMap, HashSet};
@@ -238,26 +239,6 @@ fn compact_surface(surface: &[[u32; 3]], node_count: usize) -> Option<(Vec<usize
         .map(|t| Some([local(t[0])?, local(t[1])?, local(t[2])?]))
         .collect::<Option<Vec<_>>>()?;
     Some((used, tris))
-}
-
-/// A file-name-safe form of a body name (see [`write_world_surfaces`]).
-fn file_stem(name: &str) -> String {
-    let s: String = name
-        .chars()
-        .take(64)
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect();
-    if s.is_empty() {
-        "body".to_owned()
-    } else {
-        s
-    }
 }
 
 fn invalid(msg: String) -> io::Error {
@@ -657,11 +638,14 @@ mod tests {
 
     #[test]
     fn file_stems_are_safe() {
-        assert_eq!(file_stem("liver"), "liver");
-        assert_eq!(file_stem("gall bladder (left)"), "gall_bladder__left_");
-        assert_eq!(file_stem("../etc/passwd"), "___etc_passwd");
-        assert_eq!(file_stem(""), "body");
-        assert_eq!(file_stem("Leber-ä_2"), "Leber-__2");
-        assert_eq!(file_stem(&"x".repeat(100)).len(), 64);
+        assert_eq!(super::file_stem("liver"), "liver");
+        assert_eq!(
+            super::file_stem("gall bladder (left)"),
+            "gall_bladder__left_"
+        );
+        assert_eq!(super::file_stem("../etc/passwd"), "___etc_passwd");
+        assert_eq!(super::file_stem(""), "body");
+        assert_eq!(super::file_stem("Leber-ä_2"), "Leber-__2");
+        assert_eq!(super::file_stem(&"x".repeat(100)).len(), 64);
     }
 }

@@ -102,26 +102,8 @@ impl World {
         };
         let x = &self.sys.nodes.positions;
         match body.kind {
-            BodyKind::Solid => {
-                body.tets
-                    .iter()
-                    .map(|t| {
-                        let [a, bb, c, d] = t.map(|i| x[i as usize].as_dvec3());
-                        (bb - a).cross(c - a).dot(d - a)
-                    })
-                    .sum::<f64>()
-                    / 6.0
-            }
-            BodyKind::Hollow => {
-                body.surface
-                    .iter()
-                    .map(|t| {
-                        let [a, bb, c] = t.map(|i| x[i as usize].as_dvec3());
-                        a.cross(bb).dot(c)
-                    })
-                    .sum::<f64>()
-                    / 6.0
-            }
+            BodyKind::Solid => crate::geometry::measure::tets_volume(x, &body.tets),
+            BodyKind::Hollow => crate::geometry::measure::enclosed_volume(x, &body.surface),
             BodyKind::Custom => 0.0,
         }
     }

@@ -136,39 +136,18 @@ fn mean_curvature(p: &[DVec3], tris: &[[u32; 3]]) -> f64 {
     0.5 * sum
 }
 
-/// Every undirected edge in exactly two triangles, traversed in opposite directions.
+/// Every undirected edge in exactly two triangles, traversed in opposite directions
+/// ([`crate::geometry::measure::check_closed`]), as the tetrahedralizer's error.
 fn check_closed(tris: &[[u32; 3]]) -> Result<(), TetrahedralizeError> {
-    // (min, max, triangle, forward)
-    let mut half: Vec<(u32, u32, usize, bool)> = Vec::with_capacity(tris.len() * 3);
-    for (t, tri) in tris.iter().enumerate() {
-        for k in 0..3 {
-            let (a, b) = (tri[k], tri[(k + 1) % 3]);
-            half.push((a.min(b), a.max(b), t, a < b));
+    use crate::geometry::measure::SurfaceDefect;
+    crate::geometry::measure::check_closed(tris).map_err(|d| match d {
+        SurfaceDefect::EdgeCount { edge, triangles } => {
+            TetrahedralizeError::NotClosed { edge, triangles }
         }
-    }
-    half.sort_unstable();
-    let mut i = 0;
-    while i < half.len() {
-        let mut j = i + 1;
-        while j < half.len() && half[j].0 == half[i].0 && half[j].1 == half[i].1 {
-            j += 1;
-        }
-        let edge = [half[i].0, half[i].1];
-        if j - i != 2 {
-            return Err(TetrahedralizeError::NotClosed {
-                edge,
-                triangles: j - i,
-            });
-        }
-        if half[i].3 == half[i + 1].3 {
-            return Err(TetrahedralizeError::InconsistentOrientation {
-                edge,
-                triangles: [half[i].2, half[i + 1].2],
-            });
-        }
-        i = j;
-    }
-    Ok(())
+        SurfaceDefect::SameDirection {
+            edge, triangles, ..
+        } => TetrahedralizeError::InconsistentOrientation { edge, triangles },
+    })
 }
 
 /// Closest point of the segment `[a, b]` to `p`.
