@@ -4,7 +4,7 @@ names a module of a layer above its own through a `crate::` path.
 
 Layers, lowest first: data, geometry, material; constraints (and io, which may use
 only geometry and data); solver; tool, builder, world; output, experiments, scenes;
-batch, scene_file. A `crate::Name` re-exported at the crate root counts as the module
+scene_file; scripted; batch. A `crate::Name` re-exported at the crate root counts as the module
 that core/src/lib.rs re-exports it from. Comment lines are skipped (doc links are not
 imports). Exits 1 and lists every violation, file and line, if there is one.
 """
@@ -19,7 +19,9 @@ RANK = {
     "solver": 2,
     "tool": 3, "builder": 3, "world": 3,
     "output": 4, "experiments": 4, "scenes": 4,
-    "batch": 5, "scene_file": 5,
+    "scene_file": 5,
+    "scripted": 6,
+    "batch": 7,
 }
 # io may use only these.
 IO_ALLOWED = {"io", "geometry", "data"}

@@ -22,7 +22,7 @@ pub(crate) fn batch(
             return ExitCode::from(2);
         }
     };
-    let mut scenes = vec![first; count];
+    let mut scenes = vec![ScriptedScene::from(first); count];
     let build_seconds = built.elapsed().as_secs_f64();
     // One untimed frame: the first frame sizes the broad phase and the dashpot split.
     vbatch::step_scenes(&mut scenes);

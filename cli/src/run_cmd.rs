@@ -8,12 +8,12 @@ pub(crate) fn make_scene(
     nodes: Option<usize>,
     (liver_nodes, gallbladder_nodes): (Option<usize>, Option<usize>),
     solver: &SolverArgs,
-) -> Result<Scene, String> {
+) -> Result<EmbeddedScene, String> {
     let organs = liver_nodes.is_some() || gallbladder_nodes.is_some();
     let mut scene = if name == SceneName::Cholecystectomy && nodes.is_none() {
         let l = liver_nodes.unwrap_or(LIVER_NODES);
         let g = gallbladder_nodes.unwrap_or(GALLBLADDER_NODES);
-        Scene::Cholecystectomy(DefaultScene::try_with_resolution(l, g).map_err(|e| e.to_string())?)
+        EmbeddedScene::Cholecystectomy(DefaultScene::try_with_resolution(l, g).map_err(|e| e.to_string())?)
     } else if organs {
         return Err(format!(
             "--liver-nodes and --gallbladder-nodes apply to the cholecystectomy, not to '{name}'; use --nodes"
@@ -46,16 +46,16 @@ const ALL: [Phase; 1] = [Phase {
     end: f64::INFINITY,
 }];
 
-fn scene_line(scene: &Scene) -> String {
+fn scene_line(scene: &EmbeddedScene) -> String {
     match scene {
-        Scene::Cholecystectomy(_) => "viscera default scene: laparoscopic cholecystectomy (liver, gallbladder, membrane, grasper)".to_owned(),
-        Scene::Liver(s) => format!(
+        EmbeddedScene::Cholecystectomy(_) => "viscera default scene: laparoscopic cholecystectomy (liver, gallbladder, membrane, grasper)".to_owned(),
+        EmbeddedScene::Liver(s) => format!(
             "viscera scene liver: liver-like solid pinned at its ligaments, under gravity, its left lobe pulled by {:.1} N (ramped over {} s) on a patch of {} nodes",
             viscera::scenes::liver::PULL.length(),
             viscera::scenes::liver::RAMP,
             s.patch.len()
         ),
-        Scene::Beam(s) => format!(
+        EmbeddedScene::Beam(s) => format!(
             "viscera scene beam: {} x {} x {} m cantilever of {} x {} x {} cells, x = 0 face pinned, under gravity",
             viscera::scenes::beam::LENGTH,
             viscera::scenes::beam::WIDTH,
@@ -79,7 +79,7 @@ pub(crate) fn run(opts: &RunOptions<'_>) -> ExitCode {
     let build_seconds = built.elapsed().as_secs_f64();
     let (json, vtk, png) = (opts.json, opts.vtk, opts.png);
     let frames = opts.frames.unwrap_or(scene.frames());
-    let scripted = matches!(scene, Scene::Cholecystectomy(_));
+    let scripted = matches!(scene, EmbeddedScene::Cholecystectomy(_));
     let phase_list: &[Phase] = if scripted { &PHASES } else { &ALL };
     let tool = scene.tool();
     let tissue = scene.tissue_bodies();
@@ -153,7 +153,7 @@ pub(crate) fn run(opts: &RunOptions<'_>) -> ExitCode {
         for warning in &scene.report().warnings {
             println!("  note: {warning}");
         }
-        if let Scene::Cholecystectomy(c) = &scene {
+        if let EmbeddedScene::Cholecystectomy(c) = &scene {
             println!(
                 "  nodes        {} (springs {}, {} of them membrane)",
                 w.nodes().len(),

@@ -8,8 +8,9 @@
 //! take them in. The work is split over the worlds, not inside them: it pays when there
 //! are at least as many worlds as threads.
 //!
-//! `step_scenes` (the embedded scenes, driven by their scripts) needs the `scenes`
-//! feature (or `tooling`); the rest is the engine's. The example builds its worlds
+//! `step_scenes` (scenes driven by their scripts: the embedded scenes and scene files,
+//! as [`ScriptedScene`](crate::scripted::ScriptedScene)s) needs the `scenes` and
+//! `scene-file` features (or `tooling`); the rest is the engine's. The example builds its worlds
 //! from an embedded scene, so it runs with that feature:
 //!
 //! ```
@@ -25,8 +26,8 @@
 //! # }
 //! ```
 
-#[cfg(feature = "scenes")]
-use crate::scenes::Scene;
+#[cfg(all(feature = "scenes", feature = "scene-file"))]
+use crate::scripted::ScriptedScene;
 use crate::World;
 use rayon::prelude::*;
 
@@ -49,10 +50,11 @@ where
     });
 }
 
-/// Advance every scene one frame ([`Scene::advance`]: drive, then step), in parallel.
+/// Advance every scene one frame ([`ScriptedScene::advance`]: drive, then step), in
+/// parallel.
 ///
-/// Needs the `scenes` feature (or `tooling`).
-#[cfg(feature = "scenes")]
-pub fn step_scenes(scenes: &mut [Scene]) {
-    scenes.par_iter_mut().for_each(Scene::advance);
+/// Needs the `scenes` and `scene-file` features (or `tooling`).
+#[cfg(all(feature = "scenes", feature = "scene-file"))]
+pub fn step_scenes(scenes: &mut [ScriptedScene]) {
+    scenes.par_iter_mut().for_each(ScriptedScene::advance);
 }

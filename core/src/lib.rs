@@ -30,7 +30,8 @@
 //! | `tetrahedralize` | filling a closed surface with tets: `geometry::tetrahedralize` | |
 //! | `scene-file` | whole scenes described in TOML files: `scene_file` (turns on `io`) | `toml`, `serde` |
 //! | `output` | files and pictures (VTK, ParaView series, the software rasteriser's PNG images): `output` | `png` |
-//! | `scenes` | the embedded scenes (the default liver scene, the beam): `scenes`, and [`batch`]'s `step_scenes` | |
+//! | `scenes` | the embedded scenes (the default liver scene, the beam): `scenes` | |
+//! | `scenes` and `scene-file` | one type for the embedded scenes and the scene files with their scripts: `scripted`, and [`batch`]'s `step_scenes` | |
 //! | `experiments` | the seed's experiments: `experiments` (turns on `scenes`) | |
 //! | `tooling` | all of the above | |
 //!
@@ -41,9 +42,10 @@
 //! Layers, each using only those below it: [`data`] and [`geometry`] →
 //! [`constraints`] → [`solver`] → [`tool`], [`builder`] and [`world`] → [`batch`]
 //! (many worlds stepped in parallel). The tooling sits on top: `output`,
-//! `experiments` and `scenes` on [`world`] (and `batch::step_scenes` on `scenes`);
-//! `io` uses only [`geometry`] and [`data`], and `scene_file` builds on `io`,
-//! [`builder`] and [`world`].
+//! `experiments` and `scenes` on [`world`]; `io` uses only [`geometry`] and
+//! [`data`], and `scene_file` builds on `io`, [`builder`] and [`world`]; `scripted`
+//! (one type for the scenes with a script) on `scenes` and `scene_file`, and
+//! `batch::step_scenes` on `scripted`.
 //!
 //! Units are SI throughout (m, kg, s, N).
 //!
@@ -79,6 +81,8 @@ pub mod output;
 pub mod scene_file;
 #[cfg(feature = "scenes")]
 pub mod scenes;
+#[cfg(all(feature = "scenes", feature = "scene-file"))]
+pub mod scripted;
 pub mod solver;
 pub mod tool;
 pub mod world;

@@ -3,12 +3,13 @@
 
 use glam::Vec3;
 use viscera::batch;
-use viscera::scenes::{build_scene, Scene, SceneName};
+use viscera::scenes::{build_scene, EmbeddedScene, SceneName};
+use viscera::scripted::ScriptedScene;
 use viscera::{NodeId, World};
 
 /// Six small beams, each with a different load on its free end.
 fn worlds() -> Vec<World> {
-    let Scene::Beam(beam) = build_scene(SceneName::Beam, Some(300)).expect("beam") else {
+    let EmbeddedScene::Beam(beam) = build_scene(SceneName::Beam, Some(300)).expect("beam") else {
         panic!("not the beam");
     };
     (0..6)
@@ -92,11 +93,11 @@ fn driven_batch_is_bit_identical_to_serial() {
 #[test]
 fn scene_batch_is_bit_identical_to_serial() {
     // Cholecystectomies (grasper driven by the script) and pulled livers.
-    let make = || -> Vec<Scene> {
+    let make = || -> Vec<ScriptedScene> {
         [SceneName::Cholecystectomy, SceneName::Liver]
             .iter()
             .flat_map(|&n| {
-                let s = build_scene(n, Some(400)).expect("scene");
+                let s = ScriptedScene::from(build_scene(n, Some(400)).expect("scene"));
                 [s.clone(), s]
             })
             .collect()
@@ -113,6 +114,6 @@ fn scene_batch_is_bit_identical_to_serial() {
             batch::step_scenes(&mut batched);
         }
     });
-    let w = |v: &[Scene]| v.iter().map(|s| s.world().clone()).collect::<Vec<_>>();
+    let w = |v: &[ScriptedScene]| v.iter().map(|s| s.world().clone()).collect::<Vec<_>>();
     assert_bit_equal(&w(&serial), &w(&batched));
 }

@@ -3,10 +3,10 @@
 //! say: the liver's pinned nodes stay put while its left lobe is pulled, the beam
 //! sags, the cholecystectomy splits a request 450 : 200.
 
-use viscera::scenes::{build_scene, liver, split_nodes, Scene, SceneError, SceneName};
+use viscera::scenes::{build_scene, liver, split_nodes, EmbeddedScene, SceneError, SceneName};
 use viscera::{NodeId, NodeKind};
 
-fn step(scene: &mut Scene, frames: usize) {
+fn step(scene: &mut EmbeddedScene, frames: usize) {
     for _ in 0..frames {
         scene.advance();
     }
@@ -80,7 +80,7 @@ fn out_of_range_requests_are_errors() {
 fn cholecystectomy_splits_the_request() {
     assert_eq!(split_nodes(650), (450, 200));
     assert_eq!(split_nodes(1300), (900, 400));
-    let Scene::Cholecystectomy(s) = build_scene(SceneName::Cholecystectomy, Some(1300)).unwrap()
+    let EmbeddedScene::Cholecystectomy(s) = build_scene(SceneName::Cholecystectomy, Some(1300)).unwrap()
     else {
         panic!("not the cholecystectomy");
     };
@@ -91,7 +91,7 @@ fn cholecystectomy_splits_the_request() {
 
 #[test]
 fn liver_pinned_nodes_stay_while_the_lobe_is_pulled() {
-    let Scene::Liver(mut s) = build_scene(SceneName::Liver, Some(1500)).unwrap() else {
+    let EmbeddedScene::Liver(mut s) = build_scene(SceneName::Liver, Some(1500)).unwrap() else {
         panic!("not the liver");
     };
     let kinds = &s.world.nodes().kinds;
@@ -152,7 +152,7 @@ fn liver_pinned_nodes_stay_while_the_lobe_is_pulled() {
 
 #[test]
 fn beam_sags_from_its_pinned_face() {
-    let Scene::Beam(mut s) = build_scene(SceneName::Beam, None).unwrap() else {
+    let EmbeddedScene::Beam(mut s) = build_scene(SceneName::Beam, None).unwrap() else {
         panic!("not the beam");
     };
     assert_eq!(s.cells, [25, 4, 4]);

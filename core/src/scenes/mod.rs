@@ -9,7 +9,7 @@
 //! | `beam` | a 0.2 m × 0.04 m × 0.04 m cantilever pinned at `x = 0`, under gravity | [`beam`] |
 //!
 //! [`build_scene`] builds any of them by [`SceneName`] at a requested node count and
-//! returns a [`Scene`]: the [`World`] plus a per-frame [`Scene::drive`] that sets the
+//! returns a [`EmbeddedScene`]: the [`World`] plus a per-frame [`EmbeddedScene::drive`] that sets the
 //! scene's inputs (grasper pose, pull) for the frame that ends at a given time.
 //!
 //! # The cholecystectomy
@@ -294,9 +294,16 @@ impl DefaultScene {
         }
     }
 
+    /// The grasper's pose at time `t` (s) of this scene's script: [`pose_at`](Self::pose_at)
+    /// with its [`fundus`](Self::fundus) and [`body_point`](Self::body_point).
+    #[must_use]
+    pub fn scripted_pose(&self, t: f64) -> ToolPose {
+        Self::pose_at(t, self.fundus, self.body_point)
+    }
+
     /// Set the grasper's pose for the frame that ends at time `t` (s).
     pub fn drive(&mut self, t: f64) {
-        let pose = Self::pose_at(t, self.fundus, self.body_point);
+        let pose = self.scripted_pose(t);
         // The tool id and the pose are valid by construction.
         let _ = self.world.set_tool_pose(self.tool, pose);
     }
@@ -406,7 +413,7 @@ pub enum SceneError {
 
 /// A built embedded scene: its world and what drives it.
 #[derive(Clone, Debug)]
-pub enum Scene {
+pub enum EmbeddedScene {
     /// The cholecystectomy.
     Cholecystectomy(DefaultScene),
     /// The liver alone.
@@ -415,7 +422,7 @@ pub enum Scene {
     Beam(BeamScene),
 }
 
-impl Scene {
+impl EmbeddedScene {
     /// Which scene this is.
     #[must_use]
     pub fn name(&self) -> SceneName {
@@ -518,13 +525,13 @@ impl Scene {
 
 /// Build scene `name` with about `nodes` tissue nodes (its
 /// [`default_nodes`](SceneName::default_nodes) when `None`); the actual count is
-/// [`Scene::tissue_nodes`], within 15 % of the request. For the cholecystectomy the
+/// [`EmbeddedScene::tissue_nodes`], within 15 % of the request. For the cholecystectomy the
 /// request is split between the liver and the gallbladder in the default ratio
 /// 450 : 200 (liver `round(450 N / 650)`, gallbladder the rest).
 ///
 /// # Errors
 /// A count outside [`SceneName::node_range`], or a failed build.
-pub fn build_scene(name: SceneName, nodes: Option<usize>) -> Result<Scene, SceneError> {
+pub fn build_scene(name: SceneName, nodes: Option<usize>) -> Result<EmbeddedScene, SceneError> {
     let n = nodes.unwrap_or_else(|| name.default_nodes());
     let (min, max) = name.node_range();
     if !(min..=max).contains(&n) {
@@ -538,10 +545,10 @@ pub fn build_scene(name: SceneName, nodes: Option<usize>) -> Result<Scene, Scene
     Ok(match name {
         SceneName::Cholecystectomy => {
             let (l, g) = split_nodes(n);
-            Scene::Cholecystectomy(DefaultScene::try_with_resolution(l, g)?)
+            EmbeddedScene::Cholecystectomy(DefaultScene::try_with_resolution(l, g)?)
         }
-        SceneName::Liver => Scene::Liver(LiverScene::with_nodes(n)?),
-        SceneName::Beam => Scene::Beam(BeamScene::with_nodes(n)?),
+        SceneName::Liver => EmbeddedScene::Liver(LiverScene::with_nodes(n)?),
+        SceneName::Beam => EmbeddedScene::Beam(BeamScene::with_nodes(n)?),
     })
 }
 
