@@ -4,7 +4,7 @@
 use crate::error::{guard, Error, ViscStatus};
 use crate::ffi::{self, Out};
 use crate::types::{ViscMaterial, ViscPose, ViscSettings};
-use crate::world::{Scene, ViscWorld};
+use crate::world::{ViscWorld, WorldSource};
 use std::ffi::c_char;
 use viscera::geometry::{TetMesh, TriMesh};
 use viscera::glam::Vec3;
@@ -433,7 +433,7 @@ pub unsafe extern "C" fn viscera_builder_build(
             .scene
             .build()
             .map_err(|e| Error::new(ViscStatus::VISC_BUILD_FAILED, e.to_string()))?;
-        out.write(ViscWorld::boxed(Scene::Built(world), &report));
+        out.write(ViscWorld::boxed(WorldSource::Built(world), &report));
         Ok(())
     })
 }

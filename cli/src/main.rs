@@ -11,7 +11,8 @@ use std::time::Instant;
 use viscera::experiments::{self, Experiment, Param};
 use viscera::output::{self, render};
 use viscera::scenes::{
-    build_scene, DefaultScene, EmbeddedScene, Phase, SceneName, GALLBLADDER_NODES, LIVER_NODES, PHASES,
+    build_scene, DefaultScene, EmbeddedScene, Phase, SceneName, GALLBLADDER_NODES, LIVER_NODES,
+    PHASES,
 };
 use viscera::scripted::ScriptedScene;
 use viscera::{batch as vbatch, Kernels, SpringMode, World};

@@ -13,7 +13,9 @@ pub(crate) fn make_scene(
     let mut scene = if name == SceneName::Cholecystectomy && nodes.is_none() {
         let l = liver_nodes.unwrap_or(LIVER_NODES);
         let g = gallbladder_nodes.unwrap_or(GALLBLADDER_NODES);
-        EmbeddedScene::Cholecystectomy(DefaultScene::try_with_resolution(l, g).map_err(|e| e.to_string())?)
+        EmbeddedScene::Cholecystectomy(
+            DefaultScene::try_with_resolution(l, g).map_err(|e| e.to_string())?,
+        )
     } else if organs {
         return Err(format!(
             "--liver-nodes and --gallbladder-nodes apply to the cholecystectomy, not to '{name}'; use --nodes"

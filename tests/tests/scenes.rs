@@ -80,7 +80,8 @@ fn out_of_range_requests_are_errors() {
 fn cholecystectomy_splits_the_request() {
     assert_eq!(split_nodes(650), (450, 200));
     assert_eq!(split_nodes(1300), (900, 400));
-    let EmbeddedScene::Cholecystectomy(s) = build_scene(SceneName::Cholecystectomy, Some(1300)).unwrap()
+    let EmbeddedScene::Cholecystectomy(s) =
+        build_scene(SceneName::Cholecystectomy, Some(1300)).unwrap()
     else {
         panic!("not the cholecystectomy");
     };
