@@ -9,10 +9,8 @@ use std::path::Path;
 use std::process::ExitCode;
 use std::time::Instant;
 use viscera::experiments::{self, Experiment, Param};
-use viscera::output::{self, render};
 use viscera::scenes::{
-    build_scene, DefaultScene, EmbeddedScene, Phase, SceneName, GALLBLADDER_NODES, LIVER_NODES,
-    PHASES,
+    build_scene, DefaultScene, EmbeddedScene, SceneName, GALLBLADDER_NODES, LIVER_NODES,
 };
 use viscera::scripted::ScriptedScene;
 use viscera::{batch as vbatch, Kernels, SpringMode, World};
@@ -20,8 +18,8 @@ use viscera::{batch as vbatch, Kernels, SpringMode, World};
 mod batch_cmd;
 mod experiment_cmd;
 mod mesh_cmd;
+mod play;
 mod run_cmd;
-mod scene_run;
 mod stress_cmd;
 mod summary;
 
@@ -305,27 +303,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
         Command::Run {
-            file: Some(path),
-            json,
-            frames,
-            vtk,
-            png,
-            csv,
-            solver,
-            ..
-        } => {
-            let opts = scene_run::FileRun {
-                json,
-                frames,
-                vtk: vtk.as_deref(),
-                png: png.as_deref(),
-                csv: csv.as_deref(),
-                solver,
-            };
-            scene_run::run(&path, &opts)
-        }
-        Command::Run {
-            file: None,
+            file,
             json,
             scene,
             nodes,
@@ -335,20 +313,21 @@ fn main() -> ExitCode {
             liver_nodes,
             gallbladder_nodes,
             solver,
-            csv: _,
-        } => {
-            let opts = RunOptions {
+            csv,
+        } => run(&RunOptions {
+            file: file.as_deref(),
+            scene,
+            nodes,
+            organ_nodes: (liver_nodes, gallbladder_nodes),
+            solver,
+            play: play::Play {
                 json,
-                scene,
-                nodes,
                 frames,
                 vtk: vtk.as_deref(),
                 png: png.as_deref(),
-                organ_nodes: (liver_nodes, gallbladder_nodes),
-                solver,
-            };
-            in_pool(solver.threads, || run(&opts))
-        }
+                csv: csv.as_deref(),
+            },
+        }),
         Command::Batch {
             json,
             scene,
