@@ -9,9 +9,9 @@
 //! are at least as many worlds as threads.
 //!
 //! `step_scenes` (scenes driven by their scripts: the embedded scenes and scene files,
-//! as [`ScriptedScene`](crate::scripted::ScriptedScene)s) needs the `scenes` and
-//! `scene-file` features (or `tooling`); the rest is the engine's. The example builds its worlds
-//! from an embedded scene, so it runs with that feature:
+//! as `scripted::ScriptedScene`s) needs the `scenes` and `scene-file` features (or
+//! `tooling`); the rest is the engine's. The example builds its worlds from an
+//! embedded scene, so it runs with the `scenes` feature:
 //!
 //! ```
 //! # #[cfg(feature = "scenes")]

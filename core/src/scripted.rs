@@ -46,6 +46,9 @@ use glam::Vec3;
 
 /// A scene with its script: an embedded scene or a built scene file (see the module
 /// docs).
+// An embedded scene holds its world inline, a file's is boxed (it is the larger): a
+// scripted scene is built once and stepped in place, never moved in a loop.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug)]
 pub enum ScriptedScene {
     /// An embedded scene (the cholecystectomy, the liver, the beam).
