@@ -74,13 +74,7 @@ impl TriMesh {
     /// wound closed surface.
     #[must_use]
     pub fn volume(&self) -> f64 {
-        self.triangles
-            .iter()
-            .map(|t| {
-                let [a, b, c] = t.map(|i| self.positions[i as usize].as_dvec3());
-                a.cross(b).dot(c) / 6.0
-            })
-            .sum()
+        super::measure::enclosed_volume(&self.positions, &self.triangles)
     }
 
     /// Total surface area (m²).
