@@ -332,6 +332,10 @@ pub struct Slack<'a> {
     pub eps: f32,
 }
 
+// Kept out of line: inlined into the engine's `StrainLimits::project`, where both the
+// bilateral and the one-sided instantiation sit side by side, the spring constraints'
+// sweep ran 10 % slower in constraint mode (BENCHMARKS.md, 2026-12-24 afternoon).
+#[inline(never)]
 pub(crate) fn project_strain_limits_impl<L: Lanes, const BI: bool>(
     st: &mut ProjectState<'_>,
     set: &StrainSet<'_>,
