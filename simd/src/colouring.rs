@@ -175,171 +175,81 @@ impl Colouring {
 
 #[cfg(test)]
 mod tests {
-    //! The two colourings this one replaced, verbatim, as its oracle: the same colours,
-    //! ranges and order on random element sets and on lattice meshes.
+    //! The colouring checked against its definition, written out plainly: each
+    //! element, in element order, takes the lowest colour below `max_colours` that no
+    //! earlier element sharing a node has taken (else the overflow colour); the
+    //! result lists the colours in order, none empty, each colour's elements sorted as
+    //! [`Within`] says and the overflow colour's in element order.
     use super::*;
     use proptest::prelude::*;
+    use std::collections::HashSet;
 
-    /// The former `kernels::Colouring::greedy` (springs, strain limits, tets).
-    fn old_greedy<'a>(
-        n: usize,
-        count: usize,
-        nodes: impl Fn(usize) -> &'a [u32],
-        max_colours: usize,
-    ) -> (Vec<u32>, Vec<u32>, usize) {
-        let max_colours = max_colours.clamp(1, 64 * 8);
-        let words = max_colours.div_ceil(64);
-        let mut used = vec![0u64; n * words];
-        let mut colour = vec![0u32; count];
-        let mut n_colours = 0usize;
-        let mut overflow = false;
-        for (e, ce) in colour.iter_mut().enumerate() {
-            let ns = nodes(e);
-            let mut pick = None;
-            'search: for wd in 0..words {
-                let mut busy = 0u64;
-                for &i in ns {
-                    busy |= used[i as usize * words + wd];
-                }
-                let free = !busy;
-                if free != 0 {
-                    let c = wd * 64 + free.trailing_zeros() as usize;
-                    if c < max_colours {
-                        pick = Some(c);
-                    }
-                    break 'search;
+    /// Each element's colour by the definition (`max` for the overflow colour).
+    fn definition<const K: usize>(n: usize, els: &[[u32; K]], max: usize) -> Vec<usize> {
+        let mut taken: Vec<HashSet<usize>> = vec![HashSet::new(); n];
+        let mut out = Vec::with_capacity(els.len());
+        for e in els {
+            let c = (0..max)
+                .find(|c| e.iter().all(|&i| !taken[i as usize].contains(c)))
+                .unwrap_or(max);
+            if c < max {
+                for &i in e {
+                    taken[i as usize].insert(c);
                 }
             }
-            match pick {
-                Some(c) => {
-                    for &i in ns {
-                        used[i as usize * words + c / 64] |= 1 << (c % 64);
-                    }
-                    *ce = c as u32;
-                    n_colours = n_colours.max(c + 1);
-                }
-                None => {
-                    *ce = max_colours as u32;
-                    overflow = true;
-                }
-            }
+            out.push(c);
         }
-        let total = if overflow { max_colours + 1 } else { n_colours };
-        let mut starts = vec![0u32; total + 1];
-        for &c in &colour {
-            starts[c as usize + 1] += 1;
-        }
-        for c in 0..total {
-            starts[c + 1] += starts[c];
-        }
-        let mut fill = starts.clone();
-        let mut order = vec![0u32; count];
-        for (e, &c) in colour.iter().enumerate() {
-            order[fill[c as usize] as usize] = e as u32;
-            fill[c as usize] += 1;
-        }
-        let colour_count = if overflow { total - 1 } else { total };
-        for c in 0..colour_count {
-            let (lo, hi) = (starts[c] as usize, starts[c + 1] as usize);
-            order[lo..hi].sort_by_key(|&e| (nodes(e as usize).iter().min().copied(), e));
-        }
-        (order, starts, colour_count)
+        out
     }
 
-    /// The former `contacts::PairColouring::colour` (contact pairs, 64 colours).
-    #[derive(Default)]
-    struct OldPairColouring {
-        used: Vec<u64>,
-        colour: Vec<u8>,
-        counts: Vec<u32>,
-        order: Vec<u32>,
-        colours: Vec<u32>,
-        serial_from: usize,
-    }
-
-    impl OldPairColouring {
-        fn colour<const K: usize>(
-            &mut self,
-            n: usize,
-            m: usize,
-            nodes: impl Fn(usize) -> [u32; K],
-        ) {
-            const OVERFLOW: usize = 64;
-            if self.used.len() < n {
-                self.used.resize(n, 0);
-            }
-            self.colour.clear();
-            self.counts.clear();
-            self.counts.resize(OVERFLOW + 2, 0);
-            for e in 0..m {
-                let ns = nodes(e);
-                let taken = ns.iter().fold(0u64, |t, &i| t | self.used[i as usize]);
-                let c = (!taken).trailing_zeros() as usize;
-                if c < OVERFLOW {
-                    for &i in &ns {
-                        self.used[i as usize] |= 1 << c;
-                    }
-                }
-                let c = c.min(OVERFLOW);
-                self.colour.push(c as u8);
-                self.counts[c + 1] += 1;
-            }
-            for e in 0..m {
-                for &i in &nodes(e) {
-                    self.used[i as usize] = 0;
-                }
-            }
-            for c in 0..=OVERFLOW {
-                self.counts[c + 1] += self.counts[c];
-            }
-            self.order.clear();
-            self.order.resize(m, 0);
-            let mut next: [u32; OVERFLOW + 1] = [0; OVERFLOW + 1];
-            next.copy_from_slice(&self.counts[..=OVERFLOW]);
-            for e in 0..m {
-                let c = self.colour[e] as usize;
-                self.order[next[c] as usize] = e as u32;
-                next[c] += 1;
-            }
-            self.colours.clear();
-            self.colours.push(0);
-            self.serial_from = usize::MAX;
-            for c in 0..=OVERFLOW {
-                let end = self.counts[c + 1];
-                if end > *self.colours.last().unwrap_or(&0) {
-                    if c == OVERFLOW {
-                        self.serial_from = self.colours.len() - 1;
-                    }
-                    self.colours.push(end);
-                }
-            }
-            if self.serial_from == usize::MAX {
-                self.serial_from = self.colours.len() - 1;
-            }
-        }
-    }
-
-    fn result(c: &Colouring) -> (Vec<u32>, Vec<u32>, usize) {
-        (c.order.clone(), c.colours.clone(), c.serial_from)
-    }
-
-    /// Both old colourings against the new one on `els` over `n` nodes; `reuse` is
-    /// coloured first with other elements (its scratch must not leak into the result).
+    /// The colouring of `els` over `n` nodes (fresh, and into `reuse`, whose scratch
+    /// held another problem) against the definition.
     fn check<const K: usize>(
         n: usize,
         els: &[[u32; K]],
         max_colours: usize,
         reuse: &mut Colouring,
     ) {
-        let new = Colouring::greedy(n, els.len(), |e| &els[e][..], max_colours);
-        assert_eq!(
-            result(&new),
-            old_greedy(n, els.len(), |e| &els[e][..], max_colours)
-        );
-        reuse.colour(n, els.len(), |e| els[e], 64, Within::Element);
-        let mut old = OldPairColouring::default();
-        old.colour(n, els.len(), |e| els[e]);
-        assert_eq!(result(reuse), (old.order, old.colours, old.serial_from));
+        let max = max_colours.clamp(1, 512);
+        let colour = definition(n, els, max);
+        let overflow = colour.contains(&max);
+        let regular = colour
+            .iter()
+            .filter(|&&c| c < max)
+            .max()
+            .map_or(0, |c| c + 1);
+        let mut expected_colours = vec![0u32];
+        let mut expected_order = Vec::new();
+        for c in (0..regular).chain(overflow.then_some(max)) {
+            let mut members: Vec<u32> = (0..els.len() as u32)
+                .filter(|&e| colour[e as usize] == c)
+                .collect();
+            expected_order.append(&mut members);
+            expected_colours.push(expected_order.len() as u32);
+        }
+        let lowest = |e: u32| (els[e as usize].iter().min().copied(), e);
+        for within in [Within::LowestNode, Within::Element] {
+            let mut order = expected_order.clone();
+            if within == Within::LowestNode {
+                for c in 0..regular {
+                    let r = expected_colours[c] as usize..expected_colours[c + 1] as usize;
+                    order[r].sort_by_key(|&e| lowest(e));
+                }
+            }
+            let fresh = if within == Within::LowestNode {
+                Colouring::greedy(n, els.len(), |e| els[e], max_colours)
+            } else {
+                let mut f = Colouring::default();
+                f.colour(n, els.len(), |e| els[e], max_colours, within);
+                f
+            };
+            reuse.colour(n, els.len(), |e| els[e], max_colours, within);
+            for got in [&fresh, &*reuse] {
+                assert_eq!(got.order, order, "{within:?}");
+                assert_eq!(got.colours, expected_colours, "{within:?}");
+                assert_eq!(got.serial_from, regular, "{within:?}");
+            }
+        }
     }
 
     /// The edges and the Freudenthal tets of an `a × b × c` node lattice.
@@ -371,7 +281,7 @@ mod tests {
     }
 
     #[test]
-    fn lattice_meshes_colour_as_before() {
+    fn lattice_meshes_colour_by_the_definition() {
         let mut reuse = Colouring::default();
         for d in [[2, 2, 2], [4, 3, 3], [9, 9, 9], [20, 6, 6]] {
             let (n, edges, tets) = lattice(d);
@@ -398,7 +308,7 @@ mod tests {
         #![proptest_config(ProptestConfig { cases: 300, ..ProptestConfig::default() })]
 
         #[test]
-        fn random_elements_colour_as_before(
+        fn random_elements_colour_by_the_definition(
             n in 4usize..200,
             raw in prop::collection::vec(prop::array::uniform4(0u32..1000), 0..3000),
             max_colours in 0usize..600,
