@@ -28,19 +28,6 @@ pub const WIDTH: u32 = 1400;
 /// Height of the chart (pixels).
 pub const HEIGHT: u32 = 900;
 
-/// The colour of a scene (by its position in the sweep).
-fn scene_colour(k: usize) -> RGBColor {
-    const C: [RGBColor; 6] = [
-        RGBColor(31, 119, 180),
-        RGBColor(230, 110, 0),
-        RGBColor(44, 160, 44),
-        RGBColor(214, 39, 40),
-        RGBColor(148, 103, 189),
-        RGBColor(140, 86, 75),
-    ];
-    C[k % C.len()]
-}
-
 /// The marker of a point: shape by spring mode, fill by solver (see the
 /// [module docs](self)), drawn at one coordinate.
 struct Glyph<C> {
@@ -223,7 +210,7 @@ fn draw(root: &Area<'_>, s: &Sweep) -> Result<(), String> {
     // The Pareto fronts, under the markers.
     for (k, &scene) in names.iter().enumerate() {
         let front = pareto(&s.points, scene);
-        let colour = scene_colour(k);
+        let colour = viscera_lab::plot::colour(k);
         let line: Vec<(f64, f64)> = front
             .iter()
             .map(|p| (p.error.max(lay.x.0), p.ms_per_frame))
@@ -252,7 +239,7 @@ fn draw(root: &Area<'_>, s: &Sweep) -> Result<(), String> {
         }
     }
     for (scene, mode, solver) in groups {
-        let colour = scene_colour(scene);
+        let colour = viscera_lab::plot::colour(scene);
         let members = lay.shown.iter().filter(|&&(k, _)| {
             let p = &s.points[k];
             p.scene == names[scene] && p.spring_mode == mode && p.solver == solver

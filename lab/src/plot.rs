@@ -132,8 +132,9 @@ fn range(v: impl Iterator<Item = f64>) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
-/// Colour of line `k`.
-fn colour(k: usize) -> RGBColor {
+/// Colour of line `k`: eight distinguishable colours, then round again (the charts
+/// of the bench crate use the same palette).
+pub fn colour(k: usize) -> RGBColor {
     const C: [RGBColor; 8] = [
         RGBColor(31, 119, 180),
         RGBColor(230, 110, 0),
