@@ -1151,28 +1151,4 @@ mod tests {
             img.save_png(Path::new(&path)).unwrap();
         }
     }
-
-    /// A strip of the scripted drag (rest, 2 s, 3 s, 5 s), same framing throughout:
-    /// `VISCERA_RENDER_OUT=/tmp/strip.png cargo test -p viscera --lib -- --ignored
-    /// default_scene_strip`.
-    #[cfg(feature = "scenes")]
-    #[test]
-    #[ignore = "steps the default scene for 5 s; writes a picture when asked"]
-    fn default_scene_strip() {
-        let mut scene = crate::scenes::DefaultScene::new();
-        let cam = world_camera(&scene.world, 400, 300);
-        let mut frames = vec![render_world_from(&scene.world, &cam, 400, 300)];
-        for f in 1..=scene.frames {
-            scene.drive(f as f64 / 60.0);
-            scene.world.step();
-            if f == 120 || f == 180 || f == 300 {
-                frames.push(render_world_from(&scene.world, &cam, 400, 300));
-            }
-        }
-        let strip = tile(&frames, 2, BACKGROUND);
-        assert_eq!((strip.width, strip.height), (800, 600));
-        if let Some(path) = std::env::var_os("VISCERA_RENDER_OUT") {
-            strip.save_png(Path::new(&path)).unwrap();
-        }
-    }
 }
