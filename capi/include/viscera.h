@@ -63,6 +63,12 @@
 #define VISC_SPRING_MODE_CONSTRAINT 1
 
 /**
+ * `ViscSettings::spring_mode`: vertex block descent, implicit Euler on the springs
+ * and tet volumes (unconditionally stable).
+ */
+#define VISC_SPRING_MODE_VBD 2
+
+/**
  * `ViscSettings::solver`: coloured Gauss–Seidel sweeps (the default).
  */
 #define VISC_SOLVER_GAUSS_SEIDEL 0
@@ -267,7 +273,8 @@ typedef struct {
      */
     uint32_t kernels;
     /**
-     * `VISC_SPRING_MODE_EXPLICIT` or `VISC_SPRING_MODE_CONSTRAINT`.
+     * `VISC_SPRING_MODE_EXPLICIT`, `VISC_SPRING_MODE_CONSTRAINT` or
+     * `VISC_SPRING_MODE_VBD`.
      */
     uint32_t spring_mode;
     /**

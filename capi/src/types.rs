@@ -26,6 +26,9 @@ pub const VISC_KERNELS_SIMD: u32 = 1;
 pub const VISC_SPRING_MODE_EXPLICIT: u32 = 0;
 /// `ViscSettings::spring_mode`: springs as compliant distance constraints.
 pub const VISC_SPRING_MODE_CONSTRAINT: u32 = 1;
+/// `ViscSettings::spring_mode`: vertex block descent, implicit Euler on the springs
+/// and tet volumes (unconditionally stable).
+pub const VISC_SPRING_MODE_VBD: u32 = 2;
 
 /// `ViscSettings::solver`: coloured Gauss–Seidel sweeps (the default).
 pub const VISC_SOLVER_GAUSS_SEIDEL: u32 = 0;
@@ -156,7 +159,8 @@ pub struct ViscSettings {
     pub dashpot: u32,
     /// `VISC_KERNELS_SCALAR` or `VISC_KERNELS_SIMD`.
     pub kernels: u32,
-    /// `VISC_SPRING_MODE_EXPLICIT` or `VISC_SPRING_MODE_CONSTRAINT`.
+    /// `VISC_SPRING_MODE_EXPLICIT`, `VISC_SPRING_MODE_CONSTRAINT` or
+    /// `VISC_SPRING_MODE_VBD`.
     pub spring_mode: u32,
     /// `VISC_SOLVER_GAUSS_SEIDEL`, `VISC_SOLVER_JACOBI` or `VISC_SOLVER_HYBRID`.
     pub solver: u32,
@@ -181,6 +185,7 @@ impl From<&SolverSettings> for ViscSettings {
             spring_mode: match s.spring_mode {
                 SpringMode::Explicit => VISC_SPRING_MODE_EXPLICIT,
                 SpringMode::Constraint => VISC_SPRING_MODE_CONSTRAINT,
+                SpringMode::Vbd => VISC_SPRING_MODE_VBD,
             },
             solver: match s.solver {
                 Solver::GaussSeidel => VISC_SOLVER_GAUSS_SEIDEL,
@@ -223,7 +228,14 @@ impl ViscSettings {
             spring_mode: match self.spring_mode {
                 VISC_SPRING_MODE_EXPLICIT => SpringMode::Explicit,
                 VISC_SPRING_MODE_CONSTRAINT => SpringMode::Constraint,
-                v => return Err(unknown("spring_mode", v, "0 (EXPLICIT), 1 (CONSTRAINT)")),
+                VISC_SPRING_MODE_VBD => SpringMode::Vbd,
+                v => {
+                    return Err(unknown(
+                        "spring_mode",
+                        v,
+                        "0 (EXPLICIT), 1 (CONSTRAINT), 2 (VBD)",
+                    ))
+                }
             },
             solver: match self.solver {
                 VISC_SOLVER_GAUSS_SEIDEL => Solver::GaussSeidel,

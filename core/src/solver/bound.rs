@@ -110,6 +110,9 @@ pub enum Slope {
     Worst,
     /// No spring stiffness (constraint mode: only Maxwell branches stay explicit).
     MaxwellOnly,
+    /// Nothing of the springs (block descent: the law, dashpots and Maxwell branches
+    /// are all implicit).
+    Implicit,
 }
 
 impl BoundRows {
@@ -129,7 +132,8 @@ impl BoundRows {
         for (d, (&wi, &b)) in self.node_damping.iter_mut().zip(w.iter().zip(b0)) {
             *d = wi * b;
         }
-        let dashpots = slope != Slope::MaxwellOnly;
+        let dashpots = !matches!(slope, Slope::MaxwellOnly | Slope::Implicit);
+        let maxwell = if slope == Slope::Implicit { 0.0 } else { 1.0 };
         for s in 0..sp.len() {
             let (i, j) = (sp.a[s] as usize, sp.b[s] as usize);
             let l = (x[j] - x[i]).length();
@@ -144,9 +148,9 @@ impl BoundRows {
                         k2
                     }
                 }
-                Slope::MaxwellOnly => 0.0,
-            } + sp.maxwell_stiffness[s];
-            let across = if slope != Slope::MaxwellOnly && l > 0.0 {
+                Slope::MaxwellOnly | Slope::Implicit => 0.0,
+            } + maxwell * sp.maxwell_stiffness[s];
+            let across = if dashpots && l > 0.0 {
                 viscera_simd::elastic_force(e, k1, k2).abs() / l
             } else {
                 0.0

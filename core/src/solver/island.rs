@@ -93,6 +93,9 @@ pub struct Island {
     /// The springs as constraints, for [`crate::SpringMode::Constraint`] (local node
     /// indices; made on the first step in that mode).
     pub spring_constraints: SpringConstraints,
+    /// The node colouring and adjacency of [`crate::SpringMode::Vbd`] (made on the
+    /// first step in that mode).
+    pub block_descent: super::integrator::block_descent::BlockDescent,
     /// The stages it needs.
     pub plan: IslandPlan,
     /// Each node's springs (for gathering per-spring forces per node).
@@ -158,6 +161,7 @@ impl Island {
         self.dashpot.resize(n, self.springs.len());
         self.dashpot_split.made_for = None;
         self.spring_constraints.clear();
+        self.block_descent.clear();
         self.asleep = false;
         self.still_frames = 0;
     }

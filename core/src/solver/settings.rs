@@ -47,12 +47,19 @@ pub enum SpringMode {
     /// dashpot force and the dashpot solve is skipped ([`Dashpot`] has no effect);
     /// Maxwell branches stay explicit forces.
     Constraint,
+    /// Vertex block descent (Chen et al. 2024): backward Euler on the springs' law,
+    /// their dashpots and Maxwell branches and the tet volumes, minimised by one
+    /// Newton step per node and sweep, Gauss–Seidel over a node colouring (see
+    /// [`crate::solver::integrator::block_descent`]). Unconditionally stable: no
+    /// adaptive substepping, [`Dashpot`] has no effect; strain limits, surface
+    /// volumes, attachments and contacts stay projections after each sweep.
+    Vbd,
 }
 
 pub use crate::constraints::sweep::{Kernels, Solver, HYBRID_MIN_COLOUR};
 
 crate::names::settings_names!(Dashpot, "dashpot mode", [Auto => "auto", Implicit => "implicit", Explicit => "explicit"]);
-crate::names::settings_names!(SpringMode, "spring mode", [Explicit => "explicit", Constraint => "constraint"]);
+crate::names::settings_names!(SpringMode, "spring mode", [Explicit => "explicit", Constraint => "constraint", Vbd => "vbd"]);
 
 /// How a frame is advanced.
 #[derive(Clone, Copy, Debug, PartialEq)]

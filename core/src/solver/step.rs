@@ -299,7 +299,7 @@ impl System {
             }
             let p = isl.plan;
             if it == 0 {
-                integrator::reset(fr, isl);
+                integrator::reset(fr, isl, &mut vw);
                 isl.strain_limits.lambdas.fill(0.0);
                 isl.tet_volumes.lambdas.fill(0.0);
                 isl.surface_volumes.lambdas.fill(0.0);
@@ -322,7 +322,7 @@ impl System {
                     it == 0,
                 );
             }
-            if p.tet_volumes {
+            if p.tet_volumes && !integrator::owns_tet_volumes(fr.mode) {
                 isl.tet_volumes
                     .project(vw.x, vw.xp, vw.w, ctx, vw.imp, kernels, solver);
             }

@@ -1,0 +1,449 @@
+//! Vertex block descent ([`crate::SpringMode::Vbd`]): implicit Euler on the springs,
+//! their dashpots, the Maxwell branches and the tet volumes, solved node by node.
+//!
+//! # The problem each substep solves
+//! Backward Euler over a substep of length `h` makes the end positions `x` the
+//! minimiser of
+//!
+//! ```text
+//! G(x) = Σ_i m_i/(2h²) |x_i − y_i|²  +  Σ_springs E_s(x)  +  Σ_tets E_t(x)  +  D(x)
+//! y_i  = x_i⁰ + h v_i⁰/(1 + h w_i b0_i) + h² (g + w_i f_ext,i)     (the prediction)
+//! ```
+//!
+//! with `E_s = ψ(l − l0)` the spring law's energy (`ψ' = f_el`, cubic then linear,
+//! see docs/model.md), a Maxwell branch as the spring `½ k̂ (l − l0 − q)²` that
+//! backward Euler makes of it (`k̂ = k_m η / (η + h k_m)`, the internal extension `q`
+//! relaxed once per substep from its start, as in
+//! [`crate::constraints::spring_constraint::relax_maxwell`]), `E_t = C²/(2α)` with
+//! `C = 6V − 6V0` and `α = 36 V0 / κ` the tet's volume energy (a hard tet, `α = 0`,
+//! gets `α` at 10⁻⁴ of the stiffness its corners' inertia sets, see
+//! [`HARD_TET_SHARE`]), and `D` the dissipation of the dashpots: a spring dashpot
+//! adds the force `b1 (n · (Δx_j − Δx_i))/h` along the spring's direction `n`, a tet's
+//! XPBD damping `β` the force `−β (∇C · Δx)/h ∇C` (`Δx = x − x⁰`, the motion over the
+//! substep). The node damping `b0` is in the prediction, as in every mode.
+//!
+//! # How it is solved (Chen, Liu, Yang & Yuksel, SIGGRAPH 2024)
+//! The nodes are coloured so that no two nodes of a colour share a spring or a tet.
+//! A sweep visits the colours in order; every node of a colour takes one Newton step
+//! on `G` as a function of its own position, the others held:
+//!
+//! ```text
+//! H_i Δ = −∇_i G,     x_i ← x_i + Δ
+//! ∇_i G = m_i/h² (x_i − y_i) − Σ_s f_s n_s + Σ_t (C/α + β Ċ) ∇_i C
+//! H_i   = m_i/h² I + Σ_s [ k_s n nᵀ + max(f_s / l, 0) (I − n nᵀ) ] + Σ_t (1/α + β/h) ∇_i C ∇_i Cᵀ
+//! ```
+//!
+//! where `f_s` is the spring's tension (law, Maxwell branch and dashpot), `k_s` its
+//! slope (the law's `f_el'`, `k̂`, `b1/h`) and `Ċ h = Σ_k ∇_k C · Δx_k`. The volume
+//! `C` is linear in each corner on its own, so its block is exact; a spring's
+//! transverse term is dropped under compression (it would make `H_i` indefinite), so
+//! every `H_i` is positive definite (the inertia term alone is) and each step lowers
+//! `G` along its own block to second order. The nodes of a colour touch no common
+//! element, so they are computed side by side (on the rayon pool for colours of at
+//! least [`PARALLEL_COLOUR`] nodes) from the same positions and written after: the
+//! result is the same on any number of threads.
+//!
+//! The starting guess is the motion without the substep's accelerations,
+//! `x⁰ + h v⁰/(1 + h w b0)`: at rest it is the rest state itself, so a body at
+//! equilibrium is a fixed point of the sweeps whatever their number (a prediction
+//! with gravity in it would leave a sag the sweeps never finish removing).
+//!
+//! Everything the energies do not hold stays a projection after each sweep, as in
+//! the other modes: the strain limits, the surface volumes, attachments, contacts and
+//! planes, and the repair of inverted tets ([`crate::constraints::TetVolumes::repair`]).
+//! The tets' own XPBD projection is skipped (their energy is here).
+
+use crate::constraints::six_volume_and_gradients;
+use crate::solver::island::Island;
+use crate::solver::step::Frame;
+use crate::solver::system::System;
+use crate::solver::views::Views;
+use glam::{Mat3, Vec3};
+
+/// Colours with at least this many nodes are computed on the rayon pool.
+pub const PARALLEL_COLOUR: usize = 2048;
+
+/// A hard tet (`α = 0`) is given the compliance at which its stiffness is `1 /
+/// HARD_TET_SHARE` times the inertia `m/h²` of its lightest corner, per unit
+/// gradient: stiff enough to hold the volume to about that share of what the inertia
+/// alone would let it move, soft enough for the node steps to stay well conditioned.
+pub const HARD_TET_SHARE: f32 = 1e-4;
+
+/// One island's block-descent structures (made on the first step in the mode).
+#[derive(Clone, Debug, Default)]
+pub struct BlockDescent {
+    /// Whether the structures below are made.
+    pub built: bool,
+    /// The island's nodes, colour by colour, by index within a colour.
+    pub order: Vec<u32>,
+    /// Colour `c` is `order[colours[c] .. colours[c + 1]]`.
+    pub colours: Vec<u32>,
+    /// Each node's springs: those of node `i` are
+    /// `node_springs[spring_start[i] .. spring_start[i + 1]]`.
+    pub spring_start: Vec<u32>,
+    /// Spring indices, grouped by node.
+    pub node_springs: Vec<u32>,
+    /// Each node's tets, as `spring_start` (`4 t + corner`).
+    pub tet_start: Vec<u32>,
+    /// Tet corners `4 t + k`, grouped by node.
+    pub node_tets: Vec<u32>,
+    /// Per spring, the Maxwell branch's stiffness under backward Euler this substep,
+    /// `k̂ = k_m η / (η + h k_m)` (N/m; 0 without a branch).
+    pub maxwell_k: Vec<f32>,
+    /// Per tet, the compliance the energy uses (m⁶/J; the tet's own, or for a hard tet
+    /// the one [`HARD_TET_SHARE`] gives).
+    pub alpha: Vec<f32>,
+    /// The substep length `alpha` was made for (hard tets depend on it).
+    pub alpha_for: f32,
+    /// Scratch: the steps of one colour's nodes.
+    pub steps: Vec<Vec3>,
+}
+
+impl BlockDescent {
+    /// Forget the structures (the island's elements changed).
+    pub fn clear(&mut self) {
+        *self = Self::default();
+    }
+
+    /// Make the colouring and the adjacency for an island of `n` nodes.
+    pub fn build(&mut self, isl_springs: (&[u32], &[u32]), tets: &[[u32; 4]], n: usize) {
+        let (a, b) = isl_springs;
+        // Per-node adjacency (CSR), springs and tets.
+        let mut count = vec![0u32; n + 1];
+        for (&i, &j) in a.iter().zip(b) {
+            count[i as usize + 1] += 1;
+            count[j as usize + 1] += 1;
+        }
+        prefix(&mut count);
+        let mut fill = count.clone();
+        let mut node_springs = vec![0u32; count[n] as usize];
+        for (s, (&i, &j)) in a.iter().zip(b).enumerate() {
+            for k in [i, j] {
+                let at = &mut fill[k as usize];
+                node_springs[*at as usize] = s as u32;
+                *at += 1;
+            }
+        }
+        let mut tcount = vec![0u32; n + 1];
+        for t in tets {
+            for &k in t {
+                tcount[k as usize + 1] += 1;
+            }
+        }
+        prefix(&mut tcount);
+        let mut tfill = tcount.clone();
+        let mut node_tets = vec![0u32; tcount[n] as usize];
+        for (t, tet) in tets.iter().enumerate() {
+            for (c, &k) in tet.iter().enumerate() {
+                let at = &mut tfill[k as usize];
+                node_tets[*at as usize] = 4 * t as u32 + c as u32;
+                *at += 1;
+            }
+        }
+        // Greedy colouring in node order: each node the lowest colour none of its
+        // earlier neighbours took.
+        let mut colour = vec![u32::MAX; n];
+        let mut seen = Vec::<u32>::new(); // seen[c] == i + 1: colour c taken near i
+        let mut colours_used = 0u32;
+        for i in 0..n {
+            seen.resize(colours_used as usize + 1, 0);
+            let mut mark = |k: u32| {
+                let c = colour[k as usize];
+                if c != u32::MAX {
+                    seen[c as usize] = i as u32 + 1;
+                }
+            };
+            for &s in &node_springs[count[i] as usize..count[i + 1] as usize] {
+                mark(a[s as usize] ^ b[s as usize] ^ i as u32);
+            }
+            for &r in &node_tets[tcount[i] as usize..tcount[i + 1] as usize] {
+                for &k in &tets[(r >> 2) as usize] {
+                    if k as usize != i {
+                        mark(k);
+                    }
+                }
+            }
+            let c = (0..)
+                .find(|&c| seen[c as usize] != i as u32 + 1)
+                .unwrap_or(0);
+            colour[i] = c;
+            colours_used = colours_used.max(c + 1);
+        }
+        let mut starts = vec![0u32; colours_used as usize + 1];
+        for &c in &colour {
+            starts[c as usize + 1] += 1;
+        }
+        prefix(&mut starts);
+        let mut at = starts.clone();
+        let mut order = vec![0u32; n];
+        for (i, &c) in colour.iter().enumerate() {
+            order[at[c as usize] as usize] = i as u32;
+            at[c as usize] += 1;
+        }
+        *self = Self {
+            built: true,
+            order,
+            colours: starts,
+            spring_start: count,
+            node_springs,
+            tet_start: tcount,
+            node_tets,
+            maxwell_k: vec![0.0; a.len()],
+            alpha: Vec::new(),
+            alpha_for: 0.0,
+            steps: Vec::new(),
+        };
+    }
+
+    /// Number of colours.
+    #[must_use]
+    pub fn colour_count(&self) -> usize {
+        self.colours.len().saturating_sub(1)
+    }
+}
+
+fn prefix(v: &mut [u32]) {
+    for k in 1..v.len() {
+        v[k] += v[k - 1];
+    }
+}
+
+/// Build each island's structures the first time they are needed.
+pub(super) fn prepare(sys: &mut System) {
+    for isl in &mut sys.islands {
+        if !isl.block_descent.built {
+            let n = isl.len as usize;
+            let (a, b) = (&isl.springs.a, &isl.springs.b);
+            isl.block_descent.build((a, b), &isl.tet_volumes.tets, n);
+        }
+    }
+}
+
+/// The substep's forces: the external ones only (the prediction is the inertial
+/// target `y`); the Maxwell branches relaxed to the starting extensions and their
+/// backward-Euler stiffnesses set; the hard tets' compliances for this `h`.
+pub(super) fn forces(fr: &Frame, isl: &mut Island, vw: &mut Views<'_>) {
+    let dt = fr.dt;
+    let f = bytemuck::cast_slice_mut::<Vec3, f32>(vw.f);
+    if fr.plan.external_forces && !vw.ext.is_empty() {
+        f.copy_from_slice(bytemuck::cast_slice(vw.ext));
+    } else {
+        f.fill(0.0);
+    }
+    let bd = &mut isl.block_descent;
+    if isl.plan.maxwell {
+        let sp = &mut isl.springs;
+        crate::constraints::spring_constraint::relax_maxwell(sp, vw.x, dt);
+        for (k, (&km, &eta)) in bd
+            .maxwell_k
+            .iter_mut()
+            .zip(sp.maxwell_stiffness.iter().zip(&sp.maxwell_viscosity))
+        {
+            *k = if km > 0.0 && eta > 0.0 {
+                km * eta / (eta + dt * km)
+            } else {
+                0.0
+            };
+        }
+    }
+    let tv = &isl.tet_volumes;
+    if bd.alpha.len() != tv.len() || bd.alpha_for != dt {
+        bd.alpha.clear();
+        for (t, tet) in tv.tets.iter().enumerate() {
+            let a = tv.compliances[t];
+            if a > 0.0 {
+                bd.alpha.push(a);
+                continue;
+            }
+            // Hard: stiffness (1/α)|∇C|² = (m/h²) / share at the rest shape.
+            let p = tet.map(|k| vw.x[k as usize]);
+            let (_, g) = six_volume_and_gradients(p);
+            let mut soft = f32::INFINITY;
+            for (c, &k) in tet.iter().enumerate() {
+                let m = vw.m[k as usize];
+                let g2 = g[c].length_squared();
+                if vw.w[k as usize] > 0.0 && g2 > 0.0 {
+                    soft = soft.min(HARD_TET_SHARE * dt * dt * g2 / m);
+                }
+            }
+            bd.alpha.push(if soft.is_finite() { soft } else { 0.0 });
+        }
+        bd.alpha_for = dt;
+    }
+}
+
+/// At the first sweep: the starting guess (see the module docs),
+/// `x = y − h² (g + w f_ext)` on movable nodes.
+pub(super) fn reset(fr: &Frame, vw: &mut Views<'_>) {
+    let h2 = fr.dt * fr.dt;
+    let f = bytemuck::cast_slice::<Vec3, f32>(vw.f);
+    let x = bytemuck::cast_slice_mut::<Vec3, f32>(vw.x);
+    for (k, xk) in x.iter_mut().enumerate() {
+        *xk -= h2 * (vw.g3[k] + vw.w3[k] * f[k]);
+    }
+}
+
+/// What one node's step reads.
+struct Ctx<'a> {
+    isl: &'a Island,
+    x0: &'a [Vec3],
+    y: &'a [Vec3],
+    m: &'a [f32],
+    inv_h: f32,
+    inv_h2: f32,
+}
+
+/// The law's tension and slope at extension `e`.
+#[inline]
+fn law(e: f32, k1: f32, k2: f32) -> (f32, f32) {
+    (
+        viscera_simd::elastic_force(e, k1, k2),
+        viscera_simd::elastic_slope(e, k1, k2),
+    )
+}
+
+#[inline]
+fn outer(a: Vec3, b: Vec3) -> Mat3 {
+    Mat3::from_cols(a * b.x, a * b.y, a * b.z)
+}
+
+/// The Newton step of node `i` (see the module docs), from positions `x`.
+#[inline]
+fn node_step(c: &Ctx<'_>, x: &[Vec3], i: usize) -> Vec3 {
+    let isl = c.isl;
+    let bd = &isl.block_descent;
+    let sp = &isl.springs;
+    let xi = x[i];
+    let dxi = xi - c.x0[i];
+    let inertia = c.m[i] * c.inv_h2;
+    let mut grad = inertia * (xi - c.y[i]);
+    let mut hess = Mat3::from_diagonal(Vec3::splat(inertia));
+    let damped = isl.plan.dashpots;
+    let maxwell = isl.plan.maxwell;
+    for &s in &bd.node_springs[bd.spring_start[i] as usize..bd.spring_start[i + 1] as usize] {
+        let s = s as usize;
+        let j = (sp.a[s] ^ sp.b[s] ^ i as u32) as usize;
+        let d = x[j] - xi;
+        let l = d.length();
+        if l <= f32::MIN_POSITIVE {
+            continue;
+        }
+        let n = d / l;
+        let e = l - sp.rest_lengths[s];
+        let (mut f, mut k) = law(e, sp.k1[s], sp.k2[s]);
+        if maxwell {
+            let km = bd.maxwell_k[s];
+            f += km * (e - sp.maxwell_state[s]);
+            k += km;
+        }
+        let transverse = (f / l).max(0.0);
+        if damped {
+            let b1 = sp.b1[s] * c.inv_h;
+            f += b1 * n.dot((x[j] - c.x0[j]) - dxi);
+            k += b1;
+        }
+        grad -= f * n;
+        hess += outer(n, n * (k - transverse)) + Mat3::from_diagonal(Vec3::splat(transverse));
+    }
+    let tv = &isl.tet_volumes;
+    for &r in &bd.node_tets[bd.tet_start[i] as usize..bd.tet_start[i + 1] as usize] {
+        let (t, corner) = ((r >> 2) as usize, (r & 3) as usize);
+        let alpha = bd.alpha[t];
+        if alpha <= 0.0 {
+            continue;
+        }
+        let ids = tv.tets[t];
+        let p = ids.map(|k| x[k as usize]);
+        let (v6, g) = six_volume_and_gradients(p);
+        let gc = g[corner];
+        let inv_a = 1.0 / alpha;
+        let mut force = (v6 - tv.rest_6v[t]) * inv_a;
+        let mut stiff = inv_a;
+        let beta = tv.dampings[t];
+        if beta > 0.0 {
+            let mut rate = 0.0;
+            for k in 0..4 {
+                rate += g[k].dot(p[k] - c.x0[ids[k] as usize]);
+            }
+            force += beta * c.inv_h * rate;
+            stiff += beta * c.inv_h;
+        }
+        grad += force * gc;
+        hess += outer(gc, gc * stiff);
+    }
+    let det = hess.determinant();
+    if !(det.is_finite() && det > 0.0) {
+        return Vec3::ZERO;
+    }
+    let step = -(hess.inverse() * grad);
+    if step.is_finite() {
+        step
+    } else {
+        Vec3::ZERO
+    }
+}
+
+/// One sweep over the island's colours, then the repair of inverted tets.
+pub(super) fn project(fr: &Frame, isl: &mut Island, vw: &mut Views<'_>) {
+    let mut steps = std::mem::take(&mut isl.block_descent.steps);
+    {
+        let c = Ctx {
+            isl,
+            x0: vw.xp,
+            y: vw.pred,
+            m: vw.m,
+            inv_h: 1.0 / fr.dt,
+            inv_h2: 1.0 / (fr.dt * fr.dt),
+        };
+        let bd = &isl.block_descent;
+        let w = vw.w;
+        for col in bd.colours.windows(2) {
+            let nodes = &bd.order[col[0] as usize..col[1] as usize];
+            steps.clear();
+            steps.resize(nodes.len(), Vec3::ZERO);
+            let x: &[Vec3] = vw.x;
+            let one = |(d, &i): (&mut Vec3, &u32)| {
+                let i = i as usize;
+                if w[i] > 0.0 {
+                    *d = node_step(&c, x, i);
+                }
+            };
+            if nodes.len() >= PARALLEL_COLOUR {
+                use rayon::prelude::*;
+                steps
+                    .par_chunks_mut(256)
+                    .zip(nodes.par_chunks(256))
+                    .for_each(|(d, n)| d.iter_mut().zip(n).for_each(one));
+            } else {
+                steps.iter_mut().zip(nodes).for_each(one);
+            }
+            for (d, &i) in steps.iter().zip(nodes) {
+                vw.x[i as usize] += *d;
+            }
+        }
+    }
+    isl.block_descent.steps = steps;
+    if isl.plan.tet_volumes {
+        isl.tet_volumes.repair(vw.x, vw.xp, vw.w);
+    }
+}
+
+/// The internal forces the energies hold, at positions `x` (the island's slice):
+/// the springs' law, dashpots and Maxwell branches as in the explicit mode, and the
+/// tets' volume forces `−(C/α) ∇C`.
+pub(super) fn internal_forces(isl: &Island, x: &[Vec3], v: &[Vec3], o: &mut [Vec3]) {
+    super::explicit::internal_forces(isl, x, v, o);
+    let tv = &isl.tet_volumes;
+    let alpha = &isl.block_descent.alpha;
+    for (t, ids) in tv.tets.iter().enumerate() {
+        let a = alpha.get(t).copied().unwrap_or(tv.compliances[t]);
+        if a <= 0.0 {
+            continue;
+        }
+        let (v6, g) = six_volume_and_gradients(ids.map(|k| x[k as usize]));
+        let s = (v6 - tv.rest_6v[t]) / a;
+        for k in 0..4 {
+            o[ids[k] as usize] -= s * g[k];
+        }
+    }
+}
