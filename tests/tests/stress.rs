@@ -114,7 +114,12 @@ fn check_rules(r: &CaseResult) {
 #[test]
 fn every_case_of_every_model_follows_the_rules() {
     for name in CASES {
-        for model in [Model::Method, Model::MethodConstraint, Model::Msd] {
+        for model in [
+            Model::Method,
+            Model::MethodConstraint,
+            Model::MethodVbd,
+            Model::Msd,
+        ] {
             check_rules(&run_case(name, model));
         }
     }
@@ -162,7 +167,12 @@ fn a_stiffness_the_guard_rolls_back_every_load_frame_is_failed() {
 
 #[test]
 fn coincident_nodes_are_refused_with_the_nodes_named() {
-    for model in [Model::Method, Model::MethodConstraint, Model::Msd] {
+    for model in [
+        Model::Method,
+        Model::MethodConstraint,
+        Model::MethodVbd,
+        Model::Msd,
+    ] {
         let r = run_case("coincident_nodes", model);
         assert_eq!(r.outcome, Outcome::Refused, "{}", r.detail);
         assert!(r.detail.contains("zero length"), "{}", r.detail);
@@ -187,7 +197,12 @@ fn the_converged_reference_is_converged() {
     // halving that substep again must move the end state by well under the
     // tolerance, or the reference would not be one.
     let r = run_case("ordinary", Model::Method);
-    for model in [Model::Method, Model::MethodConstraint, Model::Msd] {
+    for model in [
+        Model::Method,
+        Model::MethodConstraint,
+        Model::MethodVbd,
+        Model::Msd,
+    ] {
         let d = reference_spread("ordinary", model, REFERENCE_SUBSTEP).expect("no fault");
         println!(
             "{}: the reference moves {:.3} mm from 64 to 128 substeps (tolerance {:.3} mm)",

@@ -108,6 +108,8 @@ pub enum Model {
     /// The method with the springs solved inside the projection
     /// ([`crate::SpringMode::Constraint`]).
     MethodConstraint,
+    /// The method with vertex block descent ([`crate::SpringMode::Vbd`]).
+    MethodVbd,
     /// The conventional mass-spring model: springs only.
     Msd,
 }
@@ -119,6 +121,7 @@ impl Model {
         match self {
             Self::Method => "method",
             Self::MethodConstraint => "method-constraint",
+            Self::MethodVbd => "method-vbd",
             Self::Msd => "msd",
         }
     }
@@ -249,7 +252,12 @@ pub struct CaseResult {
 pub fn stress_matrix() -> Vec<CaseResult> {
     let mut out = Vec::new();
     for name in CASES {
-        for model in [Model::Method, Model::MethodConstraint, Model::Msd] {
+        for model in [
+            Model::Method,
+            Model::MethodConstraint,
+            Model::MethodVbd,
+            Model::Msd,
+        ] {
             out.push(run_case(name, model));
         }
     }
@@ -294,7 +302,7 @@ pub fn pulled_and_released(
 
 fn for_model(m: Material, model: Model) -> Material {
     match model {
-        Model::Method | Model::MethodConstraint => m,
+        Model::Method | Model::MethodConstraint | Model::MethodVbd => m,
         Model::Msd => Material {
             strain_limit: None,
             volume_compliance: None,
@@ -690,13 +698,18 @@ pub fn run_case(name: &'static str, model: Model) -> CaseResult {
 }
 
 /// The case's plan with the model's settings: `method-constraint` puts the springs
-/// in the projection; every model keeps the scene's substep policy (adaptive
+/// in the projection, `method-vbd` solves them by block descent; every model keeps the scene's substep policy (adaptive
 /// substepping up to `max_substeps`).
 fn plan_for(name: &str, model: Model) -> Result<Plan, String> {
     let mut p = plan(name, model)?;
-    if model == Model::MethodConstraint {
+    let mode = match model {
+        Model::MethodConstraint => Some(crate::SpringMode::Constraint),
+        Model::MethodVbd => Some(crate::SpringMode::Vbd),
+        Model::Method | Model::Msd => None,
+    };
+    if let Some(spring_mode) = mode {
         let s = SolverSettings {
-            spring_mode: crate::SpringMode::Constraint,
+            spring_mode,
             ..*p.world.settings()
         };
         p.world.set_settings(s).map_err(|e| e.to_string())?;

@@ -69,6 +69,26 @@ pub const PARALLEL_COLOUR: usize = 2048;
 /// alone would let it move, soft enough for the node steps to stay well conditioned.
 pub const HARD_TET_SHARE: f32 = 1e-4;
 
+/// One spring as one of its nodes sees it.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct NodeSpring {
+    /// The other node.
+    pub other: u32,
+    /// The spring's index.
+    pub spring: u32,
+    /// Rest length (m).
+    pub rest: f32,
+    /// Cubic coefficient `k1` (N/m³).
+    pub k1: f32,
+    /// Linear stiffness `k2` (N/m).
+    pub k2: f32,
+    /// Where the law turns linear, `e* = √(k2 / 3 k1)` (m; 0 for a linear law,
+    /// infinite for a purely cubic one).
+    pub e_star: f32,
+    /// Dashpot `b1` (N·s/m).
+    pub b1: f32,
+}
+
 /// One island's block-descent structures (made on the first step in the mode).
 #[derive(Clone, Debug, Default)]
 pub struct BlockDescent {
@@ -78,15 +98,20 @@ pub struct BlockDescent {
     pub order: Vec<u32>,
     /// Colour `c` is `order[colours[c] .. colours[c + 1]]`.
     pub colours: Vec<u32>,
-    /// Each node's springs: those of node `i` are
-    /// `node_springs[spring_start[i] .. spring_start[i + 1]]`.
+    /// Each node's springs, by the node's slot `k` in [`Self::order`] (so that a
+    /// colour's nodes read their elements in one forward stream): those of node
+    /// `order[k]` are `node_springs[spring_start[k] .. spring_start[k + 1]]`.
     pub spring_start: Vec<u32>,
-    /// Spring indices, grouped by node.
-    pub node_springs: Vec<u32>,
-    /// Each node's tets, as `spring_start` (`4 t + corner`).
+    /// The springs of each node, grouped by node, with the spring's constants copied
+    /// in (so that a node's springs are read in one stream).
+    pub node_springs: Vec<NodeSpring>,
+    /// Each node's tets, as `spring_start`.
     pub tet_start: Vec<u32>,
-    /// Tet corners `4 t + k`, grouped by node.
-    pub node_tets: Vec<u32>,
+    /// Per node and tet, `[t, p1, p2, p3]`: the tet and its other three corners in
+    /// the order that makes `(node, p1, p2, p3)` an even permutation of the tet's
+    /// own, so that `6V = ((x3 − x1) × (x2 − x1)) · (x − x1)` and the node's gradient
+    /// of `6V` is `(x3 − x1) × (x2 − x1)`.
+    pub node_tets: Vec<[u32; 4]>,
     /// Per spring, the Maxwell branch's stiffness under backward Euler this substep,
     /// `k̂ = k_m η / (η + h k_m)` (N/m; 0 without a branch).
     pub maxwell_k: Vec<f32>,
@@ -106,8 +131,8 @@ impl BlockDescent {
     }
 
     /// Make the colouring and the adjacency for an island of `n` nodes.
-    pub fn build(&mut self, isl_springs: (&[u32], &[u32]), tets: &[[u32; 4]], n: usize) {
-        let (a, b) = isl_springs;
+    pub fn build(&mut self, springs: &crate::data::Springs, tets: &[[u32; 4]], n: usize) {
+        let (a, b) = (&springs.a, &springs.b);
         // Per-node adjacency (CSR), springs and tets.
         let mut count = vec![0u32; n + 1];
         for (&i, &j) in a.iter().zip(b) {
@@ -116,11 +141,27 @@ impl BlockDescent {
         }
         prefix(&mut count);
         let mut fill = count.clone();
-        let mut node_springs = vec![0u32; count[n] as usize];
+        let mut node_springs = vec![NodeSpring::default(); count[n] as usize];
         for (s, (&i, &j)) in a.iter().zip(b).enumerate() {
-            for k in [i, j] {
+            let (k1, k2) = (springs.k1[s], springs.k2[s]);
+            let e_star = if k1 <= 0.0 {
+                0.0
+            } else if k2 <= 0.0 {
+                f32::INFINITY
+            } else {
+                (k2 / (3.0 * k1)).sqrt()
+            };
+            for (k, other) in [(i, j), (j, i)] {
                 let at = &mut fill[k as usize];
-                node_springs[*at as usize] = s as u32;
+                node_springs[*at as usize] = NodeSpring {
+                    other,
+                    spring: s as u32,
+                    rest: springs.rest_lengths[s],
+                    k1,
+                    k2,
+                    e_star,
+                    b1: springs.b1[s],
+                };
                 *at += 1;
             }
         }
@@ -132,11 +173,14 @@ impl BlockDescent {
         }
         prefix(&mut tcount);
         let mut tfill = tcount.clone();
-        let mut node_tets = vec![0u32; tcount[n] as usize];
+        let mut node_tets = vec![[0u32; 4]; tcount[n] as usize];
+        // Even permutations of (0, 1, 2, 3) that put corner c first.
+        const EVEN: [[usize; 4]; 4] = [[0, 1, 2, 3], [1, 0, 3, 2], [2, 3, 0, 1], [3, 2, 1, 0]];
         for (t, tet) in tets.iter().enumerate() {
             for (c, &k) in tet.iter().enumerate() {
                 let at = &mut tfill[k as usize];
-                node_tets[*at as usize] = 4 * t as u32 + c as u32;
+                let o = EVEN[c];
+                node_tets[*at as usize] = [t as u32, tet[o[1]], tet[o[2]], tet[o[3]]];
                 *at += 1;
             }
         }
@@ -153,14 +197,12 @@ impl BlockDescent {
                     seen[c as usize] = i as u32 + 1;
                 }
             };
-            for &s in &node_springs[count[i] as usize..count[i + 1] as usize] {
-                mark(a[s as usize] ^ b[s as usize] ^ i as u32);
+            for s in &node_springs[count[i] as usize..count[i + 1] as usize] {
+                mark(s.other);
             }
-            for &r in &node_tets[tcount[i] as usize..tcount[i + 1] as usize] {
-                for &k in &tets[(r >> 2) as usize] {
-                    if k as usize != i {
-                        mark(k);
-                    }
+            for r in &node_tets[tcount[i] as usize..tcount[i + 1] as usize] {
+                for &k in &r[1..] {
+                    mark(k);
                 }
             }
             let c = (0..)
@@ -180,14 +222,32 @@ impl BlockDescent {
             order[at[c as usize] as usize] = i as u32;
             at[c as usize] += 1;
         }
+        // The adjacency again, in slot order.
+        let regroup = |start: &[u32]| {
+            let mut by_slot = vec![0u32; n + 1];
+            for (k, &i) in order.iter().enumerate() {
+                let i = i as usize;
+                by_slot[k + 1] = by_slot[k] + start[i + 1] - start[i];
+            }
+            by_slot
+        };
+        let (spring_start, tet_start) = (regroup(&count), regroup(&tcount));
+        let mut springs_by_slot = Vec::with_capacity(node_springs.len());
+        let mut tets_by_slot = Vec::with_capacity(node_tets.len());
+        for &i in &order {
+            let i = i as usize;
+            springs_by_slot
+                .extend_from_slice(&node_springs[count[i] as usize..count[i + 1] as usize]);
+            tets_by_slot.extend_from_slice(&node_tets[tcount[i] as usize..tcount[i + 1] as usize]);
+        }
         *self = Self {
             built: true,
             order,
             colours: starts,
-            spring_start: count,
-            node_springs,
-            tet_start: tcount,
-            node_tets,
+            spring_start,
+            node_springs: springs_by_slot,
+            tet_start,
+            node_tets: tets_by_slot,
             maxwell_k: vec![0.0; a.len()],
             alpha: Vec::new(),
             alpha_for: 0.0,
@@ -213,8 +273,8 @@ pub(super) fn prepare(sys: &mut System) {
     for isl in &mut sys.islands {
         if !isl.block_descent.built {
             let n = isl.len as usize;
-            let (a, b) = (&isl.springs.a, &isl.springs.b);
-            isl.block_descent.build((a, b), &isl.tet_volumes.tets, n);
+            isl.block_descent
+                .build(&isl.springs, &isl.tet_volumes.tets, n);
         }
     }
 }
@@ -293,13 +353,19 @@ struct Ctx<'a> {
     inv_h2: f32,
 }
 
-/// The law's tension and slope at extension `e`.
+/// The law's tension and slope at extension `e` (see [`NodeSpring::e_star`]).
 #[inline]
-fn law(e: f32, k1: f32, k2: f32) -> (f32, f32) {
-    (
-        viscera_simd::elastic_force(e, k1, k2),
-        viscera_simd::elastic_slope(e, k1, k2),
-    )
+fn law(e: f32, s: &NodeSpring) -> (f32, f32) {
+    if s.k1 <= 0.0 {
+        return (s.k2 * e, s.k2);
+    }
+    let a = e.abs();
+    if a <= s.e_star {
+        (s.k1 * e * e * e, 3.0 * s.k1 * e * e)
+    } else {
+        let es = s.e_star;
+        ((s.k1 * es * es * es + s.k2 * (a - es)).copysign(e), s.k2)
+    }
 }
 
 #[inline]
@@ -307,9 +373,11 @@ fn outer(a: Vec3, b: Vec3) -> Mat3 {
     Mat3::from_cols(a * b.x, a * b.y, a * b.z)
 }
 
-/// The Newton step of node `i` (see the module docs), from positions `x`.
+/// The Newton step of node `i`, in slot `slot` of the colouring's order (see the
+/// module docs), from positions `x`, and whether one of its tets is inverted or
+/// flat (`6V ≤ 0`).
 #[inline]
-fn node_step(c: &Ctx<'_>, x: &[Vec3], i: usize) -> Vec3 {
+fn node_step(c: &Ctx<'_>, x: &[Vec3], i: usize, slot: usize) -> (Vec3, bool) {
     let isl = c.isl;
     let bd = &isl.block_descent;
     let sp = &isl.springs;
@@ -320,25 +388,26 @@ fn node_step(c: &Ctx<'_>, x: &[Vec3], i: usize) -> Vec3 {
     let mut hess = Mat3::from_diagonal(Vec3::splat(inertia));
     let damped = isl.plan.dashpots;
     let maxwell = isl.plan.maxwell;
-    for &s in &bd.node_springs[bd.spring_start[i] as usize..bd.spring_start[i + 1] as usize] {
-        let s = s as usize;
-        let j = (sp.a[s] ^ sp.b[s] ^ i as u32) as usize;
+    let springs = bd.spring_start[slot] as usize..bd.spring_start[slot + 1] as usize;
+    for s in &bd.node_springs[springs] {
+        let j = s.other as usize;
         let d = x[j] - xi;
         let l = d.length();
         if l <= f32::MIN_POSITIVE {
             continue;
         }
         let n = d / l;
-        let e = l - sp.rest_lengths[s];
-        let (mut f, mut k) = law(e, sp.k1[s], sp.k2[s]);
+        let e = l - s.rest;
+        let (mut f, mut k) = law(e, s);
         if maxwell {
-            let km = bd.maxwell_k[s];
-            f += km * (e - sp.maxwell_state[s]);
+            let q = s.spring as usize;
+            let km = bd.maxwell_k[q];
+            f += km * (e - sp.maxwell_state[q]);
             k += km;
         }
         let transverse = (f / l).max(0.0);
         if damped {
-            let b1 = sp.b1[s] * c.inv_h;
+            let b1 = s.b1 * c.inv_h;
             f += b1 * n.dot((x[j] - c.x0[j]) - dxi);
             k += b1;
         }
@@ -346,24 +415,29 @@ fn node_step(c: &Ctx<'_>, x: &[Vec3], i: usize) -> Vec3 {
         hess += outer(n, n * (k - transverse)) + Mat3::from_diagonal(Vec3::splat(transverse));
     }
     let tv = &isl.tet_volumes;
-    for &r in &bd.node_tets[bd.tet_start[i] as usize..bd.tet_start[i + 1] as usize] {
-        let (t, corner) = ((r >> 2) as usize, (r & 3) as usize);
+    let mut inverted = false;
+    for r in &bd.node_tets[bd.tet_start[slot] as usize..bd.tet_start[slot + 1] as usize] {
+        let t = r[0] as usize;
         let alpha = bd.alpha[t];
         if alpha <= 0.0 {
             continue;
         }
-        let ids = tv.tets[t];
-        let p = ids.map(|k| x[k as usize]);
-        let (v6, g) = six_volume_and_gradients(p);
-        let gc = g[corner];
+        let (x1, x2, x3) = (x[r[1] as usize], x[r[2] as usize], x[r[3] as usize]);
+        let gc = (x3 - x1).cross(x2 - x1);
+        let v6 = gc.dot(xi - x1);
+        inverted |= v6 <= 0.0;
         let inv_a = 1.0 / alpha;
         let mut force = (v6 - tv.rest_6v[t]) * inv_a;
         let mut stiff = inv_a;
         let beta = tv.dampings[t];
         if beta > 0.0 {
+            // Ċ h = Σ_k ∇_k C · Δx_k over the four corners.
+            let ids = tv.tets[t];
+            let (_, g) = six_volume_and_gradients(ids.map(|k| x[k as usize]));
             let mut rate = 0.0;
             for k in 0..4 {
-                rate += g[k].dot(p[k] - c.x0[ids[k] as usize]);
+                let q = ids[k] as usize;
+                rate += g[k].dot(x[q] - c.x0[q]);
             }
             force += beta * c.inv_h * rate;
             stiff += beta * c.inv_h;
@@ -373,19 +447,21 @@ fn node_step(c: &Ctx<'_>, x: &[Vec3], i: usize) -> Vec3 {
     }
     let det = hess.determinant();
     if !(det.is_finite() && det > 0.0) {
-        return Vec3::ZERO;
+        return (Vec3::ZERO, inverted);
     }
     let step = -(hess.inverse() * grad);
     if step.is_finite() {
-        step
+        (step, inverted)
     } else {
-        Vec3::ZERO
+        (Vec3::ZERO, inverted)
     }
 }
 
-/// One sweep over the island's colours, then the repair of inverted tets.
+/// One sweep over the island's colours, then the repair of inverted tets (where a
+/// tet was seen inverted or flat in the sweep, or some tet is under repair).
 pub(super) fn project(fr: &Frame, isl: &mut Island, vw: &mut Views<'_>) {
     let mut steps = std::mem::take(&mut isl.block_descent.steps);
+    let mut inverted = false;
     {
         let c = Ctx {
             isl,
@@ -402,28 +478,39 @@ pub(super) fn project(fr: &Frame, isl: &mut Island, vw: &mut Views<'_>) {
             steps.clear();
             steps.resize(nodes.len(), Vec3::ZERO);
             let x: &[Vec3] = vw.x;
-            let one = |(d, &i): (&mut Vec3, &u32)| {
-                let i = i as usize;
-                if w[i] > 0.0 {
-                    *d = node_step(&c, x, i);
+            let first = col[0] as usize;
+            let chunk = |d: &mut [Vec3], n: &[u32], from: usize| {
+                let mut inv = false;
+                for (k, (d, &i)) in d.iter_mut().zip(n).enumerate() {
+                    let i = i as usize;
+                    if w[i] > 0.0 {
+                        let (step, bad) = node_step(&c, x, i, from + k);
+                        *d = step;
+                        inv |= bad;
+                    }
                 }
+                inv
             };
-            if nodes.len() >= PARALLEL_COLOUR {
+            const CHUNK: usize = 256;
+            inverted |= if nodes.len() >= PARALLEL_COLOUR {
                 use rayon::prelude::*;
                 steps
-                    .par_chunks_mut(256)
-                    .zip(nodes.par_chunks(256))
-                    .for_each(|(d, n)| d.iter_mut().zip(n).for_each(one));
+                    .par_chunks_mut(CHUNK)
+                    .zip(nodes.par_chunks(CHUNK))
+                    .enumerate()
+                    .map(|(q, (d, n))| chunk(d, n, first + q * CHUNK))
+                    .reduce(|| false, |a, b| a || b)
             } else {
-                steps.iter_mut().zip(nodes).for_each(one);
-            }
+                chunk(&mut steps, nodes, first)
+            };
             for (d, &i) in steps.iter().zip(nodes) {
                 vw.x[i as usize] += *d;
             }
         }
     }
     isl.block_descent.steps = steps;
-    if isl.plan.tet_volumes {
+    let tv = &isl.tet_volumes;
+    if isl.plan.tet_volumes && (inverted || tv.repairing.iter().any(|&r| r)) {
         isl.tet_volumes.repair(vw.x, vw.xp, vw.w);
     }
 }
