@@ -363,3 +363,40 @@ fn one_and_two_threads_give_the_same_bits() {
         "bit-identical on one and two threads"
     );
 }
+
+/// STABILITY.md, finding 11 (ignored until fixed): the default scene in block descent
+/// at 2 substeps of 4 sweeps crumples its gallbladder in the drag phase (its volume
+/// swings by up to 7 %, hundreds of contacts active where the explicit mode has
+/// none), with no fault reported; at 1, 4 and 8 substeps it does not. Contacts and
+/// attachments are projections after each sweep, which the node steps then undo in
+/// part; the remedy to try is contacts and attachments as energies inside the sweep.
+#[test]
+#[ignore = "finding 11: block descent crumples the gallbladder at 2 substeps"]
+fn default_scene_at_two_substeps_keeps_the_gallbladder() {
+    use viscera::scenes::DefaultScene;
+    let mut sc = DefaultScene::new();
+    let s = SolverSettings {
+        spring_mode: SpringMode::Vbd,
+        substeps: 2,
+        iterations: 4,
+        ..*sc.world.settings()
+    };
+    sc.world.set_settings(s).expect("valid");
+    let (mut worst, mut most_active) = (0.0_f64, 0);
+    for f in 0..180 {
+        sc.drive((f + 1) as f64 / 60.0);
+        sc.world.step();
+        worst = worst.max((sc.world.volume_ratio(1) - 1.0).abs());
+        most_active = most_active.max(sc.world.contact_stats().active);
+    }
+    println!(
+        "gallbladder volume off by up to {:.2} %, up to {most_active} contacts active, {} faults",
+        100.0 * worst,
+        sc.world.fault_count()
+    );
+    assert!(worst < 0.02, "gallbladder volume kept to 2 %: {worst}");
+    assert!(
+        most_active < 50,
+        "no crumpling: {most_active} contacts active"
+    );
+}

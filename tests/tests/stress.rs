@@ -4,8 +4,8 @@
 //! models under one substep policy, and the outcomes `STABILITY.md` quotes.
 
 use viscera::experiments::stress::{
-    classify, pulled_and_released, reference_spread, run_case, CaseResult, Model, Outcome,
-    RunRecord, CASES, REFERENCE_SUBSTEP, RETURN_TOLERANCE,
+    classify, pulled_and_released, reference_share, reference_spread, run_case, CaseResult, Model,
+    Outcome, RunRecord, CASES, REFERENCE_SUBSTEP, RETURN_TOLERANCE,
 };
 use viscera::{Material, SolverSettings};
 
@@ -193,7 +193,7 @@ fn the_mass_spring_model_cannot_undo_an_inversion() {
 
 #[test]
 fn the_converged_reference_is_converged() {
-    // The box cases are judged against the same case stepped at REFERENCE_SUBSTEP;
+    // The box cases are judged against the same case stepped at its reference substep;
     // halving that substep again must move the end state by well under the
     // tolerance, or the reference would not be one.
     let r = run_case("ordinary", Model::Method);
@@ -210,7 +210,12 @@ fn the_converged_reference_is_converged() {
             d * 1e3,
             r.tolerance * 1e3
         );
-        assert!(d < 0.6 * r.tolerance, "{}: {d}", model.name());
+        let share = reference_share(model);
+        assert!(
+            d < share * r.tolerance,
+            "{}: {d} (share {share})",
+            model.name()
+        );
     }
 }
 

@@ -70,8 +70,8 @@ struct AccuracyArgs {
         default_value = "gauss_seidel,jacobi,hybrid"
     )]
     solvers: Vec<sweep::Solver>,
-    /// Spring modes to sweep (comma separated: explicit, constraint).
-    #[arg(long, value_delimiter = ',', default_value = "explicit,constraint")]
+    /// Spring modes to sweep (comma separated: explicit, constraint, vbd).
+    #[arg(long, value_delimiter = ',', default_value = "explicit,constraint,vbd")]
     spring_modes: Vec<viscera::SpringMode>,
     /// Requested node count of the sweep's and the independence runs' liver.
     #[arg(long, default_value_t = sweep::LIVER_NODES)]

@@ -843,6 +843,23 @@ fn undisturbed(name: &str, model: Model, frames: usize) -> Result<Vec<Vec3>, Str
 /// resolution and the run drifts away (STABILITY.md, finding 9).
 pub const REFERENCE_SUBSTEP: f32 = 1.0 / 3840.0;
 
+/// How close to converged a model's reference is required to be, as a share of the
+/// tolerance: its end state may move by at most this much from [`REFERENCE_SUBSTEP`]
+/// to half of it (`tests/tests/stress.rs`, `the_converged_reference_is_converged`).
+/// 0.6 for every model but `method-vbd`, 0.9 for it: backward Euler is first order and
+/// damps a mode of frequency `ω` at the rate `ω² Δt / 2`, so its ordinary box moved
+/// 1.35 mm (0.82 of the tolerance) from 64 to 128 substeps a frame, and finer
+/// references are worse in `f32` (its steps of `Δt² a` reach the positions'
+/// resolution as the tet projections' do in finding 9: 8.0 mm from 128 to 256
+/// substeps, 15.2 mm from 256 to 512).
+#[must_use]
+pub fn reference_share(model: Model) -> f32 {
+    match model {
+        Model::MethodVbd => 0.9,
+        Model::Method | Model::MethodConstraint | Model::Msd => 0.6,
+    }
+}
+
 /// The end positions of the case's plan stepped with the same load history at
 /// `substep` (or finer), the same model, material and sweeps: the reference of a box
 /// case. Faults in it are an error: a reference that had to be rolled back is none.

@@ -53,7 +53,7 @@
 //! planes, and the repair of inverted tets ([`crate::constraints::TetVolumes::repair`]).
 //! The tets' own XPBD projection is skipped (their energy is here).
 
-use crate::constraints::six_volume_and_gradients;
+use crate::constraints::{six_volume_and_gradients, TetVolumes};
 use crate::solver::island::Island;
 use crate::solver::step::Frame;
 use crate::solver::system::System;
@@ -61,7 +61,7 @@ use crate::solver::views::Views;
 use glam::{Mat3, Vec3};
 
 /// Colours with at least this many nodes are computed on the rayon pool.
-pub const PARALLEL_COLOUR: usize = 2048;
+pub const PARALLEL_COLOUR: usize = 1024;
 
 /// A hard tet (`α = 0`) is given the compliance at which its stiffness is `1 /
 /// HARD_TET_SHARE` times the inertia `m/h²` of its lightest corner, per unit
@@ -89,6 +89,23 @@ pub struct NodeSpring {
     pub b1: f32,
 }
 
+/// One tet as one of its corners sees it.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct NodeTet {
+    /// The tet's index.
+    pub tet: u32,
+    /// Its other three corners, in the order that makes `(node, p1, p2, p3)` an even
+    /// permutation of the tet's own: then `6V = ((x3 − x1) × (x2 − x1)) · (x − x1)`
+    /// and the node's gradient of `6V` is `(x3 − x1) × (x2 − x1)`.
+    pub others: [u32; 3],
+    /// Rest value `6 V0` (m³).
+    pub rest_6v: f32,
+    /// `1/α` of the energy (J/m⁶; see [`BlockDescent::alpha`]), 0 until set.
+    pub inv_alpha: f32,
+    /// XPBD damping `β` (J·s/m⁶).
+    pub beta: f32,
+}
+
 /// One island's block-descent structures (made on the first step in the mode).
 #[derive(Clone, Debug, Default)]
 pub struct BlockDescent {
@@ -107,11 +124,8 @@ pub struct BlockDescent {
     pub node_springs: Vec<NodeSpring>,
     /// Each node's tets, as `spring_start`.
     pub tet_start: Vec<u32>,
-    /// Per node and tet, `[t, p1, p2, p3]`: the tet and its other three corners in
-    /// the order that makes `(node, p1, p2, p3)` an even permutation of the tet's
-    /// own, so that `6V = ((x3 − x1) × (x2 − x1)) · (x − x1)` and the node's gradient
-    /// of `6V` is `(x3 − x1) × (x2 − x1)`.
-    pub node_tets: Vec<[u32; 4]>,
+    /// The tets of each node, grouped by slot, with the tet's constants copied in.
+    pub node_tets: Vec<NodeTet>,
     /// Per spring, the Maxwell branch's stiffness under backward Euler this substep,
     /// `k̂ = k_m η / (η + h k_m)` (N/m; 0 without a branch).
     pub maxwell_k: Vec<f32>,
@@ -131,7 +145,8 @@ impl BlockDescent {
     }
 
     /// Make the colouring and the adjacency for an island of `n` nodes.
-    pub fn build(&mut self, springs: &crate::data::Springs, tets: &[[u32; 4]], n: usize) {
+    pub fn build(&mut self, springs: &crate::data::Springs, tv: &TetVolumes, n: usize) {
+        let tets = &tv.tets;
         let (a, b) = (&springs.a, &springs.b);
         // Per-node adjacency (CSR), springs and tets.
         let mut count = vec![0u32; n + 1];
@@ -173,14 +188,20 @@ impl BlockDescent {
         }
         prefix(&mut tcount);
         let mut tfill = tcount.clone();
-        let mut node_tets = vec![[0u32; 4]; tcount[n] as usize];
+        let mut node_tets = vec![NodeTet::default(); tcount[n] as usize];
         // Even permutations of (0, 1, 2, 3) that put corner c first.
         const EVEN: [[usize; 4]; 4] = [[0, 1, 2, 3], [1, 0, 3, 2], [2, 3, 0, 1], [3, 2, 1, 0]];
         for (t, tet) in tets.iter().enumerate() {
             for (c, &k) in tet.iter().enumerate() {
                 let at = &mut tfill[k as usize];
                 let o = EVEN[c];
-                node_tets[*at as usize] = [t as u32, tet[o[1]], tet[o[2]], tet[o[3]]];
+                node_tets[*at as usize] = NodeTet {
+                    tet: t as u32,
+                    others: [tet[o[1]], tet[o[2]], tet[o[3]]],
+                    rest_6v: tv.rest_6v[t],
+                    inv_alpha: 0.0,
+                    beta: tv.dampings[t],
+                };
                 *at += 1;
             }
         }
@@ -201,7 +222,7 @@ impl BlockDescent {
                 mark(s.other);
             }
             for r in &node_tets[tcount[i] as usize..tcount[i + 1] as usize] {
-                for &k in &r[1..] {
+                for &k in &r.others {
                     mark(k);
                 }
             }
@@ -273,8 +294,7 @@ pub(super) fn prepare(sys: &mut System) {
     for isl in &mut sys.islands {
         if !isl.block_descent.built {
             let n = isl.len as usize;
-            isl.block_descent
-                .build(&isl.springs, &isl.tet_volumes.tets, n);
+            isl.block_descent.build(&isl.springs, &isl.tet_volumes, n);
         }
     }
 }
@@ -329,6 +349,10 @@ pub(super) fn forces(fr: &Frame, isl: &mut Island, vw: &mut Views<'_>) {
             bd.alpha.push(if soft.is_finite() { soft } else { 0.0 });
         }
         bd.alpha_for = dt;
+        for r in &mut bd.node_tets {
+            let a = bd.alpha[r.tet as usize];
+            r.inv_alpha = if a > 0.0 { 1.0 / a } else { 0.0 };
+        }
     }
 }
 
@@ -417,30 +441,28 @@ fn node_step(c: &Ctx<'_>, x: &[Vec3], i: usize, slot: usize) -> (Vec3, bool) {
     let tv = &isl.tet_volumes;
     let mut inverted = false;
     for r in &bd.node_tets[bd.tet_start[slot] as usize..bd.tet_start[slot + 1] as usize] {
-        let t = r[0] as usize;
-        let alpha = bd.alpha[t];
-        if alpha <= 0.0 {
+        let inv_a = r.inv_alpha;
+        if inv_a <= 0.0 {
             continue;
         }
-        let (x1, x2, x3) = (x[r[1] as usize], x[r[2] as usize], x[r[3] as usize]);
+        let [p1, p2, p3] = r.others;
+        let (x1, x2, x3) = (x[p1 as usize], x[p2 as usize], x[p3 as usize]);
         let gc = (x3 - x1).cross(x2 - x1);
         let v6 = gc.dot(xi - x1);
         inverted |= v6 <= 0.0;
-        let inv_a = 1.0 / alpha;
-        let mut force = (v6 - tv.rest_6v[t]) * inv_a;
+        let mut force = (v6 - r.rest_6v) * inv_a;
         let mut stiff = inv_a;
-        let beta = tv.dampings[t];
-        if beta > 0.0 {
+        if r.beta > 0.0 {
             // Ċ h = Σ_k ∇_k C · Δx_k over the four corners.
-            let ids = tv.tets[t];
+            let ids = tv.tets[r.tet as usize];
             let (_, g) = six_volume_and_gradients(ids.map(|k| x[k as usize]));
             let mut rate = 0.0;
             for k in 0..4 {
                 let q = ids[k] as usize;
                 rate += g[k].dot(x[q] - c.x0[q]);
             }
-            force += beta * c.inv_h * rate;
-            stiff += beta * c.inv_h;
+            force += r.beta * c.inv_h * rate;
+            stiff += r.beta * c.inv_h;
         }
         grad += force * gc;
         hess += outer(gc, gc * stiff);
