@@ -2,7 +2,7 @@
 """ARCHITECTURE.md's layering rule, checked: no module of the engine crate (core/src)
 names a module of a layer above its own through a `crate::` path.
 
-Layers, lowest first: data, geometry, material; constraints (and io, which may use
+Layers, lowest first: data, geometry, material, tissue; constraints (and io, which may use
 only geometry and data); solver; tool, builder, world; output, experiments, scenes;
 scene_file; scripted; batch. A `crate::Name` re-exported at the crate root counts as the module
 that core/src/lib.rs re-exports it from. Comment lines are skipped (doc links are not
@@ -14,7 +14,7 @@ import sys
 
 ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "core", "src")
 RANK = {
-    "data": 0, "geometry": 0, "material": 0, "names": 0,
+    "data": 0, "geometry": 0, "material": 0, "names": 0, "tissue": 0,
     "constraints": 1, "io": 1,
     "solver": 2,
     "tool": 3, "builder": 3, "world": 3,

@@ -14,7 +14,8 @@
 //! - tools, grasping and force feedback: [`tool`] and [`world`];
 //! - observables: [`world`];
 //! - many worlds stepped in parallel: [`batch`];
-//! - materials and their presets: [`material`].
+//! - materials and their presets: [`material`] (per-spring constants) and [`tissue`]
+//!   (physical units, mapped onto each mesh).
 //!
 //! ## Cargo features: the engine and the tooling
 //!
@@ -84,10 +85,13 @@ pub mod scenes;
 #[cfg(all(feature = "scenes", feature = "scene-file"))]
 pub mod scripted;
 pub mod solver;
+pub mod tissue;
 pub mod tool;
 pub mod world;
 
-pub use builder::{BodyId, BuildError, BuildReport, Collision, ContactParams, SceneBuilder};
+pub use builder::{
+    BodyId, BodyMaterial, BuildError, BuildReport, Collision, ContactParams, SceneBuilder,
+};
 pub use data::{NodeId, NodeKind};
 pub use glam;
 pub use material::{Material, StrainLimit};
@@ -95,5 +99,6 @@ pub use solver::{
     Dashpot, Fault, FaultKind, Island, Kernels, Solver, SolverSettings, SpringMode,
     DEFAULT_MAX_SUBSTEPS, HYBRID_MIN_COLOUR, PARALLEL_ISLAND,
 };
+pub use tissue::{Elasticity, PronyTerm, SpringMapping, Tissue};
 pub use tool::{ToolDesc, ToolId, ToolPart, ToolPose};
 pub use world::{ContactStats, SleepParams, World, WorldError};

@@ -55,6 +55,7 @@
 
 /// Unilateral strain limits on every spring edge of a body.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct StrainLimit {
     /// Largest allowed stretch, a fraction of rest length (0.3 = 130 %), ≥ 0.
     pub max_stretch: f32,

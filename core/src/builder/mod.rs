@@ -72,6 +72,7 @@ use crate::data::NodeKind;
 use crate::geometry::{TetMesh, TriMesh};
 use crate::material::Material;
 use crate::solver::{Elements, SolverSettings, System};
+use crate::tissue::Tissue;
 use crate::tool::{ToolDesc, ToolId, ToolPose};
 use crate::world::{Body, World};
 use glam::Vec3;
@@ -91,11 +92,47 @@ enum Shape {
     },
 }
 
+/// What a body is made of: per-spring constants ([`Material`], applied to every spring
+/// as given) or a tissue in physical units ([`Tissue`], mapped onto the body's mesh by
+/// [`crate::tissue::map_solid`] or [`crate::tissue::map_surface`]). The body methods
+/// of [`SceneBuilder`] take either (`&Material`, `&Tissue`, or the values).
+#[derive(Clone, Debug, PartialEq)]
+pub enum BodyMaterial {
+    /// Per-spring constants.
+    Springs(Material),
+    /// A tissue in physical units.
+    Tissue(Tissue),
+}
+
+impl From<&Material> for BodyMaterial {
+    fn from(m: &Material) -> Self {
+        Self::Springs(*m)
+    }
+}
+
+impl From<Material> for BodyMaterial {
+    fn from(m: Material) -> Self {
+        Self::Springs(m)
+    }
+}
+
+impl From<&Tissue> for BodyMaterial {
+    fn from(t: &Tissue) -> Self {
+        Self::Tissue(t.clone())
+    }
+}
+
+impl From<Tissue> for BodyMaterial {
+    fn from(t: Tissue) -> Self {
+        Self::Tissue(t)
+    }
+}
+
 #[derive(Clone, Debug)]
 struct BodyDesc {
     name: String,
     shape: Shape,
-    material: Material,
+    material: BodyMaterial,
     pins: Vec<u32>,
     kinematic: Vec<u32>,
     loads: Vec<(u32, Vec3)>,
@@ -222,11 +259,11 @@ impl SceneBuilder {
         Self::default()
     }
 
-    fn push_body(&mut self, name: &str, shape: Shape, material: &Material) -> BodyId {
+    fn push_body(&mut self, name: &str, shape: Shape, material: BodyMaterial) -> BodyId {
         self.bodies.push(BodyDesc {
             name: name.to_owned(),
             shape,
-            material: *material,
+            material,
             pins: Vec::new(),
             kinematic: Vec::new(),
             loads: Vec::new(),
@@ -235,32 +272,45 @@ impl SceneBuilder {
         BodyId(self.bodies.len() as u32 - 1)
     }
 
-    /// Add a solid body from a tet mesh.
-    pub fn solid(&mut self, name: &str, mesh: &TetMesh, material: &Material) -> BodyId {
-        self.push_body(name, Shape::Solid(mesh.clone()), material)
+    /// Add a solid body from a tet mesh, of a [`Material`] or a [`Tissue`].
+    pub fn solid(
+        &mut self,
+        name: &str,
+        mesh: &TetMesh,
+        material: impl Into<BodyMaterial>,
+    ) -> BodyId {
+        self.push_body(name, Shape::Solid(mesh.clone()), material.into())
     }
 
-    /// Add a hollow body from a closed triangle surface.
-    pub fn hollow(&mut self, name: &str, mesh: &TriMesh, material: &Material) -> BodyId {
-        self.push_body(name, Shape::Hollow(mesh.clone()), material)
+    /// Add a hollow body from a closed triangle surface, of a [`Material`] or a
+    /// [`Tissue`] (a membrane of the tissue's wall thickness).
+    pub fn hollow(
+        &mut self,
+        name: &str,
+        mesh: &TriMesh,
+        material: impl Into<BodyMaterial>,
+    ) -> BodyId {
+        self.push_body(name, Shape::Hollow(mesh.clone()), material.into())
     }
 
     /// Add a custom body: point masses (kg) joined by `edges` (springs and strain
-    /// limits as the material says; no volume constraint).
+    /// limits as the material says; no volume constraint). A [`Tissue`] has no
+    /// elements to map its moduli from here: [`build`](Self::build) refuses a custom
+    /// body of a tissue ([`BuildError::InvalidMaterial`], field `tissue`).
     pub fn custom(
         &mut self,
         name: &str,
         positions: &[Vec3],
         masses: &[f32],
         edges: &[[u32; 2]],
-        material: &Material,
+        material: impl Into<BodyMaterial>,
     ) -> BodyId {
         let shape = Shape::Custom {
             positions: positions.to_vec(),
             masses: masses.to_vec(),
             edges: edges.to_vec(),
         };
-        self.push_body(name, shape, material)
+        self.push_body(name, shape, material.into())
     }
 
     fn node_count(&self, body: BodyId) -> usize {
@@ -378,7 +428,7 @@ impl SceneBuilder {
             volume_compliance: None,
             ..Material::soft_tissue()
         };
-        let body = self.custom(name, &positions, &masses, &[], &material);
+        let body = self.custom(name, &positions, &masses, &[], material);
         let all: Vec<u32> = (0..positions.len() as u32).collect();
         self.kinematic(body, &all);
         let spheres = desc

@@ -1,10 +1,11 @@
 //! Per-body validation and layout into the arenas.
 
-use super::{BodyDesc, BuildError, BuildReport, ElementKind, Shape};
+use super::{BodyDesc, BodyMaterial, BuildError, BuildReport, ElementKind, Shape};
 use crate::constraints::six_volume_and_gradients;
 use crate::data::NodeKind;
 use crate::material::Material;
 use crate::solver::{Elements, System};
+use crate::tissue::{self, Tissue};
 use crate::world::{Body, BodyKind};
 use glam::Vec3;
 
@@ -181,7 +182,35 @@ pub(super) fn add_body(
         body: b,
         name: &desc.name,
     };
-    let m = &desc.material;
+    let tissue: Option<&Tissue> = match &desc.material {
+        BodyMaterial::Springs(_) => None,
+        BodyMaterial::Tissue(t) => Some(t),
+    };
+    let tissue_material;
+    let m = match &desc.material {
+        BodyMaterial::Springs(m) => m,
+        BodyMaterial::Tissue(t) => {
+            t.check()
+                .map_err(|(field, value, reason)| BuildError::InvalidMaterial {
+                    body: ctx.body,
+                    name: ctx.name(),
+                    field,
+                    value,
+                    reason,
+                })?;
+            if matches!(desc.shape, Shape::Custom { .. }) {
+                return Err(BuildError::InvalidMaterial {
+                    body: ctx.body,
+                    name: ctx.name(),
+                    field: "tissue",
+                    value: 0.0,
+                    reason: "needs tets or triangles to map its moduli onto: a custom body takes a Material",
+                });
+            }
+            tissue_material = t.as_material();
+            &tissue_material
+        }
+    };
     check_material(&ctx, m)?;
     let (positions, kind): (&[Vec3], BodyKind) = match &desc.shape {
         Shape::Solid(t) => (&t.positions, BodyKind::Solid),
@@ -377,7 +406,8 @@ pub(super) fn add_body(
     // Layout.
     let off = sys.nodes.len() as u32;
     for (i, p) in positions.iter().enumerate() {
-        sys.nodes.push(*p, masses[i], m.b0, b);
+        let b0 = tissue.map_or(m.b0, |t| t.mass_damping * masses[i]);
+        sys.nodes.push(*p, masses[i], b0, b);
     }
     for &i in &desc.pins {
         sys.nodes.set_kind((off + i) as usize, NodeKind::Pinned);
@@ -394,9 +424,31 @@ pub(super) fn add_body(
     for &(i, f) in &desc.loads {
         sys.nodes.external_forces[(off + i) as usize] += f;
     }
+    let mapped = tissue.map(|t| match kind {
+        BodyKind::Solid => tissue::map_solid(t, positions, &tets),
+        _ => tissue::map_surface(t, positions, &tris),
+    });
+    if let (Some(t), Some(c)) = (tissue, &mapped) {
+        // Per-edge springs from the mapping (the same sorted unique edges), then the
+        // Maxwell-only springs of the further Prony terms.
+        debug_assert_eq!(c.edges, edges);
+        let mut extra = Vec::new();
+        for (e, &[i, j]) in c.edges.iter().enumerate() {
+            let l0 = (positions[j as usize] - positions[i as usize]).length();
+            let s = t.edge_springs(c.stiffness[e], l0);
+            el.springs
+                .push(off + i, off + j, l0, s.k1, s.k2, s.b1, s.maxwell);
+            for branch in s.extra {
+                extra.push((off + i, off + j, l0, branch));
+            }
+        }
+        for (i, j, l0, branch) in extra {
+            el.springs.push(i, j, l0, 0.0, 0.0, 0.0, branch);
+        }
+    }
     for &[i, j] in &edges {
         let l0 = (positions[j as usize] - positions[i as usize]).length();
-        if m.springs {
+        if m.springs && tissue.is_none() {
             el.springs.push(
                 off + i,
                 off + j,
@@ -420,7 +472,22 @@ pub(super) fn add_body(
         }
     }
     let global_tets: Vec<[u32; 4]> = tets.iter().map(|t| t.map(|i| i + off)).collect();
-    if let Some(c) = m.volume_compliance {
+    if let Some(c) = mapped.as_ref().filter(|_| kind == BodyKind::Solid) {
+        for (t, tet) in tets.iter().enumerate() {
+            let kv = c.tet_bulk[t];
+            if kv > 0.0 {
+                let rest = tet.map(|i| positions[i as usize]);
+                let (v6, _) = six_volume_and_gradients(rest);
+                el.tet_volumes.push(
+                    global_tets[t],
+                    rest,
+                    v6,
+                    6.0 * v6 / kv,
+                    m.constraint_damping,
+                );
+            }
+        }
+    } else if let Some(c) = m.volume_compliance {
         if kind == BodyKind::Solid {
             for (t, tet) in tets.iter().enumerate() {
                 let (v6, _) = six_volume_and_gradients(tet.map(|i| positions[i as usize]));
@@ -479,5 +546,6 @@ pub(super) fn add_body(
         surface,
         rest_volume,
         material: *m,
+        tissue: tissue.cloned(),
     })
 }

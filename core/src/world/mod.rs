@@ -52,6 +52,7 @@ use crate::constraints::AttachmentId;
 use crate::data::{NodeId, NodeKind, Nodes};
 use crate::material::Material;
 use crate::solver::{Island, SolverSettings, System};
+use crate::tissue::Tissue;
 use crate::tool::{Tool, ToolId, ToolPart, ToolPose};
 use glam::Vec3;
 use std::ops::Range;
@@ -94,8 +95,13 @@ pub struct Body {
     pub surface: Vec<[u32; 3]>,
     /// Rest volume (m³); 0 for custom bodies.
     pub rest_volume: f64,
-    /// The material it was built with.
+    /// The material it was built with; for a body of a [`Tissue`], the tissue's
+    /// body-level fields ([`Tissue::as_material`]: no spring constants, those are per
+    /// edge in the arena).
     pub material: Material,
+    /// The tissue it was built with, if it was built from one (its per-edge constants:
+    /// [`crate::tissue::map_solid`], [`crate::tissue::map_surface`]).
+    pub tissue: Option<Tissue>,
 }
 
 impl Body {
