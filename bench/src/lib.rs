@@ -5,7 +5,7 @@
 //! in `viscera-lab` (shared with the `viscera` command); they are re-exported here
 //! under their old paths.
 
-pub use viscera_lab::{calibrate, held_out, liver_fem, plot};
+pub use viscera_lab::{calibrate, held_out, liver_fem, plot, resolution};
 
 pub mod sweep;
 

@@ -10,6 +10,8 @@
 //! - [`calibrate`]: each model's parameters fitted to that reference
 //!   (`docs/calibration.md`);
 //! - [`held_out`]: the fit scored on loads and a mesh outside it;
+//! - [`resolution`]: the liver at several mesh sizes, FEM against a [`viscera::Tissue`]
+//!   and a per-spring material;
 //! - [`plot`]: line plots of an experiment's series or a run's observables, as PNG;
 //! - [`font`]: the embedded typeface every chart sets its text in.
 //!
@@ -21,3 +23,4 @@ pub mod font;
 pub mod held_out;
 pub mod liver_fem;
 pub mod plot;
+pub mod resolution;

@@ -75,7 +75,9 @@ use std::time::Instant;
 use glam::Vec3;
 use serde_json::{json, Value};
 use viscera::geometry::{procedural, TetMesh};
-use viscera::{Material, NodeId, NodeKind, SceneBuilder, SolverSettings, StrainLimit, World};
+use viscera::{
+    BodyMaterial, Material, NodeId, NodeKind, SceneBuilder, SolverSettings, StrainLimit, World,
+};
 use viscera_fem::{FemError, Mesh, MooneyRivlin, Problem, Solution, SolverOptions};
 
 /// Half-width of the fit's golden-section interval in `ln s` (`ln 2`).
@@ -667,8 +669,20 @@ pub(crate) fn settle_along(
         b1: cfg.spring_damping,
         ..*material
     };
+    settle_body(setup, cfg, BodyMaterial::Springs(material), force, dir)
+}
+
+/// [`settle_along`] of a body material as given (a [`Material`]'s damping is not
+/// replaced by the config's here).
+pub(crate) fn settle_body(
+    setup: &Setup,
+    cfg: &Config,
+    material: BodyMaterial,
+    force: f64,
+    dir: [f64; 3],
+) -> Result<Run, String> {
     let mut scene = SceneBuilder::new();
-    let body = scene.solid("liver", &setup.mesh, &material);
+    let body = scene.solid("liver", &setup.mesh, material);
     scene.pin(body, &setup.fixed);
     let mut settings = SolverSettings {
         frame_dt: 1.0 / 60.0,

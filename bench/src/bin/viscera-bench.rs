@@ -37,6 +37,34 @@ enum Command {
     /// JSON); the seed's independence claim measured on the beam and the liver
     /// (viscera beside classic PBD); and the liver comparison of `liver`.
     Accuracy(AccuracyArgs),
+    /// The resolution study: the procedural liver at several node counts, one total
+    /// force (set at the coarsest so the FEM moves 10 % of the organ), the FEM's
+    /// largest displacement against viscera's with `Tissue::liver()` (elastic part) and
+    /// with `Material::liver_calibrated()` (per-spring, fitted at 650 nodes), and the
+    /// spread across resolutions.
+    Resolution(ResolutionArgs),
+}
+
+#[derive(Args)]
+struct ResolutionArgs {
+    /// Node counts (comma separated), coarsest first.
+    #[arg(long, value_delimiter = ',', default_value = "650,2500,10000")]
+    nodes: Vec<usize>,
+    /// Print one JSON object after the table.
+    #[arg(long)]
+    json: bool,
+    /// Print progress to standard error.
+    #[arg(long)]
+    verbose: bool,
+    /// Frame cap of each settling run.
+    #[arg(long, default_value_t = 1800)]
+    max_frames: usize,
+    /// Substeps per frame.
+    #[arg(long, default_value_t = 8)]
+    substeps: u32,
+    /// Projection sweeps per substep.
+    #[arg(long, default_value_t = 4)]
+    iterations: u32,
 }
 
 #[derive(Args)]
@@ -186,6 +214,28 @@ fn main() -> ExitCode {
                 }
                 Err(e) => {
                     eprintln!("viscera-bench liver: {e}");
+                    ExitCode::FAILURE
+                }
+            }
+        }
+        Command::Resolution(a) => {
+            let mut cfg = viscera_bench::resolution::ResolutionConfig {
+                nodes: a.nodes,
+                ..Default::default()
+            };
+            cfg.base.max_frames = a.max_frames;
+            cfg.base.substeps = a.substeps;
+            cfg.base.iterations = a.iterations;
+            match viscera_bench::resolution::run(&cfg, a.verbose) {
+                Ok(r) => {
+                    print!("{}", r.table());
+                    if a.json {
+                        println!("{}", r.to_json());
+                    }
+                    ExitCode::SUCCESS
+                }
+                Err(e) => {
+                    eprintln!("viscera-bench resolution: {e}");
                     ExitCode::FAILURE
                 }
             }
