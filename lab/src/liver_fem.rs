@@ -532,6 +532,18 @@ fn fem_solve(
     problem.solve(&SolverOptions::with_load_steps(steps))
 }
 
+/// The largest displacement (m) of one FEM solve of `material` at total force `force`
+/// (N) along `−z`, in `steps` load steps.
+pub(crate) fn fem_max_displacement(
+    setup: &Setup,
+    material: viscera_fem::Material,
+    force: f64,
+    steps: u32,
+) -> Result<f64, String> {
+    let sol = fem_solve(setup, material, force, steps, DOWN).map_err(|e| e.to_string())?;
+    Ok(max_norm(&sol.displacements))
+}
+
 /// The FEM reference: the force (searched or given) and the solution.
 ///
 /// # Errors

@@ -37,6 +37,13 @@ pub struct ResolutionConfig {
     /// FEM largest displacement at the first resolution over the organ's largest
     /// dimension.
     pub target_displacement: f64,
+    /// How the tissue's spring constants are made from the tets.
+    pub mapping: viscera::SpringMapping,
+    /// Diagnostic: `Some(ν)` replaces the liver by a compressible tissue
+    /// (`Elasticity::Young` with the liver's `μ0` and Poisson's ratio `ν`) and the
+    /// reference by the neo-Hookean FEM of the same moduli (the force is still set by
+    /// the Mooney–Rivlin search at the coarsest mesh).
+    pub poisson: Option<f64>,
     /// Mass-proportional damping rate (1/s) of the tissue runs (the equilibrium does
     /// not depend on it).
     pub mass_damping: f32,
@@ -50,6 +57,8 @@ impl Default for ResolutionConfig {
         Self {
             nodes: vec![650, 2500, 10_000],
             target_displacement: 0.10,
+            mapping: viscera::SpringMapping::VolumeWeighted,
+            poisson: None,
             mass_damping: 5.0,
             base: Config {
                 fit: false,
@@ -92,6 +101,10 @@ pub struct Row {
     pub fem_seconds: f64,
     /// FEM material actually used (Mooney–Rivlin, or the fallback).
     pub fem_material: String,
+    /// Largest displacement (m) of the neo-Hookean FEM with the same small-strain
+    /// moduli (`μ0 = 377.8 Pa`, `κ = 37.78 kPa`): what the Mooney–Rivlin's higher
+    /// constants add, told apart from the mesh.
+    pub fem_neo_hookean_m: f64,
     /// [`Tissue::liver`] (elastic).
     pub tissue: ModelRow,
     /// [`Material::liver_calibrated`].
@@ -157,11 +170,19 @@ fn model(
 /// # Errors
 /// If a set-up, an FEM solve or a build fails.
 pub fn run(cfg: &ResolutionConfig, verbose: bool) -> Result<Report, String> {
-    let tissue = Tissue {
+    let mut tissue = Tissue {
         prony: Vec::new(),
         mass_damping: cfg.mass_damping,
+        mapping: cfg.mapping,
         ..Tissue::liver()
     };
+    if let Some(nu) = cfg.poisson {
+        let mu0 = tissue.elasticity.shear_modulus();
+        tissue.elasticity = viscera::Elasticity::Young {
+            young: (2.0 * mu0 * (1.0 + nu)) as f32,
+            poisson: nu as f32,
+        };
+    }
     let calibrated = Material {
         b0: cfg.base.node_damping,
         b1: cfg.base.spring_damping,
@@ -183,14 +204,26 @@ pub fn run(cfg: &ResolutionConfig, verbose: bool) -> Result<Report, String> {
             force = Some(f);
             largest = setup.largest;
         }
-        let fem_u = fem.max_displacement_m;
+        let mut fem_u = fem.max_displacement_m;
+        let mu0 = tissue.elasticity.shear_modulus();
+        let kappa = tissue.elasticity.bulk_modulus();
+        let nh = viscera_fem::Material::neo_hookean(
+            9.0 * kappa * mu0 / (3.0 * kappa + mu0),
+            (3.0 * kappa - 2.0 * mu0) / (2.0 * (3.0 * kappa + mu0)),
+        )
+        .map_err(|e| e.to_string())?;
+        let nh_u = liver_fem::fem_max_displacement(&setup, nh, f, c.fem_load_steps)?;
+        if cfg.poisson.is_some() {
+            fem_u = nh_u;
+        }
         if verbose {
             eprintln!(
-                "{} nodes: FEM {:.2} mm in {:.1} s ({})",
+                "{} nodes: FEM {:.2} mm in {:.1} s ({}); neo-Hookean {:.2} mm",
                 setup.mesh.positions.len(),
                 1e3 * fem_u,
                 fem.seconds,
-                fem.material
+                fem.material,
+                1e3 * nh_u
             );
         }
         let t = model(&setup, &c, BodyMaterial::Tissue(tissue.clone()), f, fem_u)?;
@@ -215,6 +248,7 @@ pub fn run(cfg: &ResolutionConfig, verbose: bool) -> Result<Report, String> {
             fem_max_displacement_m: fem_u,
             fem_seconds: fem.seconds,
             fem_material: fem.material,
+            fem_neo_hookean_m: nh_u,
             tissue: t,
             calibrated: m,
         });
@@ -256,6 +290,8 @@ impl Report {
                 "fem_max_displacement_m": r.fem_max_displacement_m,
                 "fem_seconds": r.fem_seconds,
                 "fem_material": r.fem_material,
+                "fem_neo_hookean_max_displacement_m": r.fem_neo_hookean_m,
+                "tissue_vs_neo_hookean": r.tissue.max_displacement_m / r.fem_neo_hookean_m - 1.0,
                 "tissue_liver": model_json(&r.tissue),
                 "material_liver_calibrated": model_json(&r.calibrated),
             })).collect::<Vec<_>>(),
@@ -267,7 +303,7 @@ impl Report {
     pub fn table(&self) -> String {
         let mut s = format!(
             "resolution study: total force {:.4} N along -z, organ {:.3} m\n\
-             {:>6} {:>6} {:>8} | {:>9} {:>6} | {:>9} {:>8} {:>3} | {:>9} {:>8} {:>3}\n",
+             {:>6} {:>6} {:>8} | {:>9} {:>6} {:>8} | {:>9} {:>8} {:>7} {:>3} | {:>9} {:>8} {:>3}\n",
             self.force_n,
             self.largest_m,
             "nodes",
@@ -275,8 +311,10 @@ impl Report {
             "tets",
             "FEM mm",
             "FEM s",
+            "NH mm",
             "Tissue mm",
             "err %",
+            "vsNH %",
             "ok",
             "Calib mm",
             "err %",
@@ -284,14 +322,16 @@ impl Report {
         );
         for r in &self.rows {
             s += &format!(
-                "{:>6} {:>4.1}mm {:>8} | {:>9.3} {:>6.1} | {:>9.3} {:>+8.2} {:>3} | {:>9.3} {:>+8.2} {:>3}\n",
+                "{:>6} {:>4.1}mm {:>8} | {:>9.3} {:>6.1} {:>8.3} | {:>9.3} {:>+8.2} {:>+7.2} {:>3} | {:>9.3} {:>+8.2} {:>3}\n",
                 r.nodes,
                 1e3 * r.mean_edge_m,
                 r.tets,
                 1e3 * r.fem_max_displacement_m,
                 r.fem_seconds,
+                1e3 * r.fem_neo_hookean_m,
                 1e3 * r.tissue.max_displacement_m,
                 100.0 * r.tissue.relative_error,
+                100.0 * (r.tissue.max_displacement_m / r.fem_neo_hookean_m - 1.0),
                 if r.tissue.settled { "y" } else { "n" },
                 1e3 * r.calibrated.max_displacement_m,
                 100.0 * r.calibrated.relative_error,

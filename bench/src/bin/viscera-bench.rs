@@ -65,6 +65,14 @@ struct ResolutionArgs {
     /// Projection sweeps per substep.
     #[arg(long, default_value_t = 4)]
     iterations: u32,
+    /// The tissue's spring mapping: volume-weighted (default) or lloyd.
+    #[arg(long, default_value = "volume-weighted")]
+    mapping: String,
+    /// Diagnostic: a compressible tissue instead of the liver, `Elasticity::Young`
+    /// with the liver's μ0 and this Poisson's ratio, against the neo-Hookean FEM of the
+    /// same moduli (the load is still the Mooney-Rivlin search's).
+    #[arg(long)]
+    poisson: Option<f64>,
 }
 
 #[derive(Args)]
@@ -226,6 +234,15 @@ fn main() -> ExitCode {
             cfg.base.max_frames = a.max_frames;
             cfg.base.substeps = a.substeps;
             cfg.base.iterations = a.iterations;
+            cfg.poisson = a.poisson;
+            cfg.mapping = match a.mapping.as_str() {
+                "volume-weighted" => viscera::SpringMapping::VolumeWeighted,
+                "lloyd" => viscera::SpringMapping::Lloyd,
+                other => {
+                    eprintln!("viscera-bench resolution: unknown mapping '{other}' (volume-weighted, lloyd)");
+                    return ExitCode::FAILURE;
+                }
+            };
             match viscera_bench::resolution::run(&cfg, a.verbose) {
                 Ok(r) => {
                     print!("{}", r.table());
