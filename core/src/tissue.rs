@@ -1,6 +1,6 @@
 //! Tissue materials in physical units, mapped onto each mesh by the builder.
 //!
-//! A [`Material`](crate::Material) gives per-spring constants (N/m, N·s/m): the same
+//! A [`Material`] gives per-spring constants (N/m, N·s/m): the same
 //! material on a finer mesh is a different, stiffer organ. A [`Tissue`] instead gives
 //! what tissue papers report — moduli in Pa, a Prony series, a density in kg/m³ — and
 //! the builder turns it into per-edge spring constants and per-tet volume compliances
@@ -34,7 +34,7 @@
 //! constraints carry the rest of the bulk modulus: per tet, `κ_v = κ − κ_s,t` with
 //! `κ_s,t = Σ_{e∈t} k_{e,t} l_e² / (9 V_t)` the bulk modulus of that tet's own share of
 //! the spring constants, and the tet's volume compliance is `α = 36 V_t / κ_v` on
-//! `C = 6V − 6V_t` (energy `½ κ_v ΔV² / V_t`), as for a [`Material`](crate::Material).
+//! `C = 6V − 6V_t` (energy `½ κ_v ΔV² / V_t`), as for a [`Material`].
 //! A tissue whose `κ` is below `5μ/3` (Poisson's ratio below 1/4) cannot be built this
 //! way and is refused by [`Tissue::check`]; a tet whose own spring share is stiffer in
 //! bulk than `κ` (possible only with [`SpringMapping::Lloyd`]) gets no volume
@@ -66,7 +66,7 @@
 //! `k_{e,T} = c₂ E h A_T / l_e²` (three edges per triangle, `S = 3 c₂ E h A`), matching
 //! `E₂ = E h` gives `c₂ = 1`; on an equilateral triangle that is `k = √3 E h / 4`,
 //! Lloyd et al.'s value. `E` is the tissue's small-strain Young's modulus. The enclosed
-//! volume keeps the global constraint of a hollow [`Material`](crate::Material), with
+//! volume keeps the global constraint of a hollow [`Material`], with
 //! volume compliance `1/κ`.
 //!
 //! # Viscoelasticity (Prony series)
@@ -734,11 +734,12 @@ fn solve_subset(gram: &[[f64; 6]; 6], rhs: &[f64; 6], set: &[bool; 6]) -> Option
             return None;
         }
         a.swap(c, piv);
-        for r in 0..n {
+        let pivot_row = a[c].clone();
+        for (r, row) in a.iter_mut().enumerate() {
             if r != c {
-                let f = a[r][c] / a[c][c];
-                for k in c..=n {
-                    a[r][k] -= f * a[c][k];
+                let f = row[c] / pivot_row[c];
+                for (v, p) in row.iter_mut().zip(&pivot_row).skip(c) {
+                    *v -= f * p;
                 }
             }
         }

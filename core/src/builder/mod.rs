@@ -95,7 +95,8 @@ enum Shape {
 /// What a body is made of: per-spring constants ([`Material`], applied to every spring
 /// as given) or a tissue in physical units ([`Tissue`], mapped onto the body's mesh by
 /// [`crate::tissue::map_solid`] or [`crate::tissue::map_surface`]). The body methods
-/// of [`SceneBuilder`] take either (`&Material`, `&Tissue`, or the values).
+/// of [`SceneBuilder`] take `&Material`, `&Tissue` or a `BodyMaterial` (only borrows
+/// of the two convert, so a call reads the same for both).
 #[derive(Clone, Debug, PartialEq)]
 pub enum BodyMaterial {
     /// Per-spring constants.
@@ -110,21 +111,9 @@ impl From<&Material> for BodyMaterial {
     }
 }
 
-impl From<Material> for BodyMaterial {
-    fn from(m: Material) -> Self {
-        Self::Springs(m)
-    }
-}
-
 impl From<&Tissue> for BodyMaterial {
     fn from(t: &Tissue) -> Self {
         Self::Tissue(t.clone())
-    }
-}
-
-impl From<Tissue> for BodyMaterial {
-    fn from(t: Tissue) -> Self {
-        Self::Tissue(t)
     }
 }
 
@@ -428,7 +417,7 @@ impl SceneBuilder {
             volume_compliance: None,
             ..Material::soft_tissue()
         };
-        let body = self.custom(name, &positions, &masses, &[], material);
+        let body = self.custom(name, &positions, &masses, &[], &material);
         let all: Vec<u32> = (0..positions.len() as u32).collect();
         self.kinematic(body, &all);
         let spheres = desc
