@@ -255,13 +255,21 @@ fn light_liver() -> Tissue {
     }
 }
 
+/// Root-mean-square difference over 40 frames spaced evenly in `ln t` from the first
+/// to the last (so the 0.03 s term weighs as much as the 0.27 s one).
 fn rms(a: &[f64], b: &[f64]) -> f64 {
-    (a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>() / a.len() as f64).sqrt()
+    let n = a.len();
+    let mut idx: Vec<usize> = (0..40)
+        .map(|k| ((k as f64 / 39.0) * (n as f64).ln()).exp().round() as usize - 1)
+        .map(|i| i.min(n - 1))
+        .collect();
+    idx.dedup();
+    (idx.iter().map(|&i| (a[i] - b[i]).powi(2)).sum::<f64>() / idx.len() as f64).sqrt()
 }
 
 /// Creep of the liver bar under a step load, at two resolutions, against the Prony
 /// solid's creep curve: root-mean-square difference under 5 % of the long-time value
-/// over 1.5 s (the target), sampled every 1/600 s.
+/// (the target) over 1/600 to 1.5 s, sampled evenly in `ln t`.
 #[test]
 fn creep_follows_the_prony_series() {
     let tissue = light_liver();
@@ -302,7 +310,8 @@ fn creep_follows_the_prony_series() {
 }
 
 /// Shear relaxation of the liver layer at two resolutions against `g(t)`:
-/// root-mean-square difference under 5 % of `F(0+)` over 1.5 s.
+/// root-mean-square difference under 5 % of `F(0+)` over 1/600 to 1.5 s, sampled
+/// evenly in `ln t`.
 #[test]
 fn relaxation_follows_the_prony_series() {
     let tissue = light_liver();
