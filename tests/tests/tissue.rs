@@ -474,3 +474,39 @@ fn the_world_carries_the_mapping() {
         assert!((n.damping[i] - t.mass_damping * n.masses[i]).abs() <= 1e-6 * n.damping[i]);
     }
 }
+
+/// A hollow organ of a tissue: membrane springs on the surface's edges (two per edge
+/// with the liver's two-term series), the global volume at `1/κ`, masses `ρ h A / 3`;
+/// it steps (pinned at one end, gravity on) without a fault.
+#[test]
+fn hollow_tissue_builds_and_steps() {
+    use viscera::geometry::procedural::gallbladder_default;
+    let mesh = gallbladder_default(Vec3::ZERO);
+    let t = Tissue::gallbladder();
+    let c = viscera::tissue::map_surface(&t, &mesh.positions, &mesh.triangles);
+    let mut scene = SceneBuilder::new();
+    let g = scene.hollow("gallbladder", &mesh, &t);
+    let top = mesh.positions.iter().map(|p| p.z).fold(f32::MIN, f32::max);
+    scene.pin_where(g, |p| p.z > top - 0.005);
+    scene.settings(SolverSettings {
+        spring_mode: SpringMode::Constraint,
+        ..SolverSettings::default()
+    });
+    let (mut world, _) = scene.build().expect("valid");
+    assert_eq!(world.spring_count(), 2 * c.edges.len());
+    let area: f32 = mesh
+        .triangles
+        .iter()
+        .map(|t| {
+            let p = t.map(|i| mesh.positions[i as usize]);
+            0.5 * (p[1] - p[0]).cross(p[2] - p[0]).length()
+        })
+        .sum();
+    let mass: f32 = world.nodes().masses.iter().sum();
+    assert!((mass / (t.density * t.thickness * area) - 1.0).abs() < 1e-4);
+    for _ in 0..10 {
+        world.step();
+    }
+    assert!(world.faults().is_empty(), "{:?}", world.faults());
+    assert!((world.volume_ratio(0) - 1.0).abs() < 0.01);
+}
