@@ -54,6 +54,11 @@
 //!   only where a Cauchy tensor of the tet's edge directions can match; on a regular
 //!   tet it gives `k = 2.4 μ V / l²` (against 2.5 for the volume-weighted rule).
 //!
+//! Measured (`docs/tissue.md`): the volume-weighted rule is the closer of the two in
+//! uniaxial stress and on the liver, and is the default. On Kuhn lattices (the
+//! procedural meshes) every local rule is anisotropic: all tets share one body
+//! diagonal.
+//!
 //! Van Gelder's (1998) rule `k = E Σ V_t / l²` is known to be inexact (Baudet et al.,
 //! LIRIS 2007–2009); both rules here are derived for the shear modulus and leave the
 //! bulk to the volume constraints.
