@@ -44,6 +44,9 @@ pub struct ResolutionConfig {
     /// reference by the neo-Hookean FEM of the same moduli (the force is still set by
     /// the Mooney–Rivlin search at the coarsest mesh).
     pub poisson: Option<f64>,
+    /// Meshes above this node count get no FEM solve (their FEM columns are NaN);
+    /// the force still comes from the first mesh's.
+    pub fem_max_nodes: usize,
     /// Mass-proportional damping rate (1/s) of the tissue runs (the equilibrium does
     /// not depend on it).
     pub mass_damping: f32,
@@ -59,6 +62,7 @@ impl Default for ResolutionConfig {
             target_displacement: 0.10,
             mapping: viscera::SpringMapping::VolumeWeighted,
             poisson: None,
+            fem_max_nodes: usize::MAX,
             mass_damping: 5.0,
             base: Config {
                 fit: false,
@@ -129,9 +133,11 @@ pub struct Report {
 }
 
 fn spread(v: impl Iterator<Item = f64>) -> f64 {
-    let (lo, hi) = v.fold((f64::INFINITY, 0.0_f64), |(lo, hi), x| {
-        (lo.min(x), hi.max(x))
-    });
+    let (lo, hi) = v
+        .filter(|x| x.is_finite())
+        .fold((f64::INFINITY, 0.0_f64), |(lo, hi), x| {
+            (lo.min(x), hi.max(x))
+        });
     hi / lo - 1.0
 }
 
@@ -199,12 +205,23 @@ pub fn run(cfg: &ResolutionConfig, verbose: bool) -> Result<Report, String> {
             ..cfg.base.clone()
         };
         let setup = Setup::new(&c)?;
-        let (f, _, fem) = liver_fem::fem_reference(&setup, &c)?;
+        let with_fem = setup.mesh.positions.len() <= cfg.fem_max_nodes || force.is_none();
+        let (f, fem_u, fem_seconds, fem_material) = if with_fem {
+            let (f, _, fem) = liver_fem::fem_reference(&setup, &c)?;
+            (f, fem.max_displacement_m, fem.seconds, fem.material)
+        } else {
+            (
+                force.unwrap_or(0.0),
+                f64::NAN,
+                0.0,
+                "not solved".to_string(),
+            )
+        };
         if force.is_none() {
             force = Some(f);
             largest = setup.largest;
         }
-        let mut fem_u = fem.max_displacement_m;
+        let mut fem_u = fem_u;
         let mu0 = tissue.elasticity.shear_modulus();
         let kappa = tissue.elasticity.bulk_modulus();
         let nh = viscera_fem::Material::neo_hookean(
@@ -212,7 +229,11 @@ pub fn run(cfg: &ResolutionConfig, verbose: bool) -> Result<Report, String> {
             (3.0 * kappa - 2.0 * mu0) / (2.0 * (3.0 * kappa + mu0)),
         )
         .map_err(|e| e.to_string())?;
-        let nh_u = liver_fem::fem_max_displacement(&setup, nh, f, c.fem_load_steps)?;
+        let nh_u = if with_fem {
+            liver_fem::fem_max_displacement(&setup, nh, f, c.fem_load_steps)?
+        } else {
+            f64::NAN
+        };
         if cfg.poisson.is_some() {
             fem_u = nh_u;
         }
@@ -221,8 +242,8 @@ pub fn run(cfg: &ResolutionConfig, verbose: bool) -> Result<Report, String> {
                 "{} nodes: FEM {:.2} mm in {:.1} s ({}); neo-Hookean {:.2} mm",
                 setup.mesh.positions.len(),
                 1e3 * fem_u,
-                fem.seconds,
-                fem.material,
+                fem_seconds,
+                fem_material,
                 1e3 * nh_u
             );
         }
@@ -246,8 +267,8 @@ pub fn run(cfg: &ResolutionConfig, verbose: bool) -> Result<Report, String> {
             tets: setup.mesh.tets.len(),
             mean_edge_m: setup.mean_edge,
             fem_max_displacement_m: fem_u,
-            fem_seconds: fem.seconds,
-            fem_material: fem.material,
+            fem_seconds,
+            fem_material,
             fem_neo_hookean_m: nh_u,
             tissue: t,
             calibrated: m,

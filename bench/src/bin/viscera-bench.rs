@@ -73,6 +73,10 @@ struct ResolutionArgs {
     /// same moduli (the load is still the Mooney-Rivlin search's).
     #[arg(long)]
     poisson: Option<f64>,
+    /// Solve the FEM only on meshes of at most this many nodes (the 40k liver's FEM
+    /// takes about 20 minutes here); larger meshes report viscera alone.
+    #[arg(long)]
+    fem_max_nodes: Option<usize>,
 }
 
 #[derive(Args)]
@@ -235,6 +239,7 @@ fn main() -> ExitCode {
             cfg.base.substeps = a.substeps;
             cfg.base.iterations = a.iterations;
             cfg.poisson = a.poisson;
+            cfg.fem_max_nodes = a.fem_max_nodes.unwrap_or(usize::MAX);
             cfg.mapping = match a.mapping.as_str() {
                 "volume-weighted" => viscera::SpringMapping::VolumeWeighted,
                 "lloyd" => viscera::SpringMapping::Lloyd,
