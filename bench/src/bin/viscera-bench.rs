@@ -37,6 +37,46 @@ enum Command {
     /// JSON); the seed's independence claim measured on the beam and the liver
     /// (viscera beside classic PBD); and the liver comparison of `liver`.
     Accuracy(AccuracyArgs),
+    /// The resolution study: the procedural liver at several node counts, one total
+    /// force (set at the coarsest so the FEM moves 10 % of the organ), the FEM's
+    /// largest displacement against viscera's with `Tissue::liver()` (elastic part) and
+    /// with `Material::liver_calibrated()` (per-spring, fitted at 650 nodes), and the
+    /// spread across resolutions.
+    Resolution(ResolutionArgs),
+}
+
+#[derive(Args)]
+struct ResolutionArgs {
+    /// Node counts (comma separated), coarsest first.
+    #[arg(long, value_delimiter = ',', default_value = "650,2500,10000")]
+    nodes: Vec<usize>,
+    /// Print one JSON object after the table.
+    #[arg(long)]
+    json: bool,
+    /// Print progress to standard error.
+    #[arg(long)]
+    verbose: bool,
+    /// Frame cap of each settling run.
+    #[arg(long, default_value_t = 1800)]
+    max_frames: usize,
+    /// Substeps per frame.
+    #[arg(long, default_value_t = 8)]
+    substeps: u32,
+    /// Projection sweeps per substep.
+    #[arg(long, default_value_t = 4)]
+    iterations: u32,
+    /// The tissue's spring mapping: volume-weighted (default) or lloyd.
+    #[arg(long, default_value = "volume-weighted")]
+    mapping: String,
+    /// Diagnostic: a compressible tissue instead of the liver, `Elasticity::Young`
+    /// with the liver's μ0 and this Poisson's ratio, against the neo-Hookean FEM of the
+    /// same moduli (the load is still the Mooney-Rivlin search's).
+    #[arg(long)]
+    poisson: Option<f64>,
+    /// Solve the FEM only on meshes of at most this many nodes (the 40k liver's FEM
+    /// takes about 20 minutes here); larger meshes report viscera alone.
+    #[arg(long)]
+    fem_max_nodes: Option<usize>,
 }
 
 #[derive(Args)]
@@ -186,6 +226,38 @@ fn main() -> ExitCode {
                 }
                 Err(e) => {
                     eprintln!("viscera-bench liver: {e}");
+                    ExitCode::FAILURE
+                }
+            }
+        }
+        Command::Resolution(a) => {
+            let mut cfg = viscera_bench::resolution::ResolutionConfig {
+                nodes: a.nodes,
+                ..Default::default()
+            };
+            cfg.base.max_frames = a.max_frames;
+            cfg.base.substeps = a.substeps;
+            cfg.base.iterations = a.iterations;
+            cfg.poisson = a.poisson;
+            cfg.fem_max_nodes = a.fem_max_nodes.unwrap_or(usize::MAX);
+            cfg.mapping = match a.mapping.as_str() {
+                "volume-weighted" => viscera::SpringMapping::VolumeWeighted,
+                "lloyd" => viscera::SpringMapping::Lloyd,
+                other => {
+                    eprintln!("viscera-bench resolution: unknown mapping '{other}' (volume-weighted, lloyd)");
+                    return ExitCode::FAILURE;
+                }
+            };
+            match viscera_bench::resolution::run(&cfg, a.verbose) {
+                Ok(r) => {
+                    print!("{}", r.table());
+                    if a.json {
+                        println!("{}", r.to_json());
+                    }
+                    ExitCode::SUCCESS
+                }
+                Err(e) => {
+                    eprintln!("viscera-bench resolution: {e}");
                     ExitCode::FAILURE
                 }
             }
