@@ -65,6 +65,43 @@ pub struct StrainLimit {
     pub compliance: f32,
 }
 
+/// A field's check: its name, value and requirement where it fails.
+pub(crate) type FieldError = (&'static str, f32, &'static str);
+
+/// `v` finite and `>= 0`.
+pub(crate) fn nonneg(name: &'static str, v: f32) -> Result<(), FieldError> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err((name, v, "must be finite and >= 0"))
+    }
+}
+
+/// `v` finite and `> 0`.
+pub(crate) fn positive(name: &'static str, v: f32) -> Result<(), FieldError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err((name, v, "must be finite and > 0"))
+    }
+}
+
+impl StrainLimit {
+    /// Check every field (named `strain_limit.*`).
+    pub(crate) fn check(&self) -> Result<(), FieldError> {
+        nonneg("strain_limit.max_stretch", self.max_stretch)?;
+        nonneg("strain_limit.compliance", self.compliance)?;
+        if !(self.max_compression.is_finite() && (0.0..1.0).contains(&self.max_compression)) {
+            return Err((
+                "strain_limit.max_compression",
+                self.max_compression,
+                "must be in [0, 1)",
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// The parameters of one body.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Material {
@@ -213,20 +250,7 @@ impl Material {
     /// Check every field; on failure the name, value and requirement of the first bad
     /// field.
     pub(crate) fn check(&self) -> Result<(), (&'static str, f32, &'static str)> {
-        let nonneg = |name, v: f32| {
-            if v.is_finite() && v >= 0.0 {
-                Ok(())
-            } else {
-                Err((name, v, "must be finite and >= 0"))
-            }
-        };
-        let pos = |name, v: f32| {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err((name, v, "must be finite and > 0"))
-            }
-        };
+        let pos = positive;
         pos("density", self.density)?;
         pos("thickness", self.thickness)?;
         nonneg("k1", self.k1)?;
@@ -238,15 +262,7 @@ impl Material {
             pos("maxwell_viscosity", self.maxwell_viscosity)?;
         }
         if let Some(s) = self.strain_limit {
-            nonneg("strain_limit.max_stretch", s.max_stretch)?;
-            nonneg("strain_limit.compliance", s.compliance)?;
-            if !(s.max_compression.is_finite() && (0.0..1.0).contains(&s.max_compression)) {
-                return Err((
-                    "strain_limit.max_compression",
-                    s.max_compression,
-                    "must be in [0, 1)",
-                ));
-            }
+            s.check()?;
         }
         if let Some(c) = self.volume_compliance {
             nonneg("volume_compliance", c)?;

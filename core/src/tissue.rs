@@ -403,20 +403,7 @@ impl Tissue {
     /// # Errors
     /// `(field, value, requirement)` of the first field out of range.
     pub fn check(&self) -> Result<(), (&'static str, f32, &'static str)> {
-        let nonneg = |name, v: f32| {
-            if v.is_finite() && v >= 0.0 {
-                Ok(())
-            } else {
-                Err((name, v, "must be finite and >= 0"))
-            }
-        };
-        let pos = |name, v: f32| {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err((name, v, "must be finite and > 0"))
-            }
-        };
+        use crate::material::{nonneg, positive as pos};
         let finite = |name, v: f32| {
             if v.is_finite() {
                 Ok(())
@@ -493,15 +480,7 @@ impl Tissue {
         nonneg("mass_damping", self.mass_damping)?;
         nonneg("stiffness_damping", self.stiffness_damping)?;
         if let Some(s) = self.strain_limit {
-            nonneg("strain_limit.max_stretch", s.max_stretch)?;
-            nonneg("strain_limit.compliance", s.compliance)?;
-            if !(s.max_compression.is_finite() && (0.0..1.0).contains(&s.max_compression)) {
-                return Err((
-                    "strain_limit.max_compression",
-                    s.max_compression,
-                    "must be in [0, 1)",
-                ));
-            }
+            s.check()?;
         }
         nonneg("toe_strain", self.toe_strain)?;
         pos("pressure", self.pressure)?;

@@ -63,9 +63,9 @@ use glam::{Mat3, Vec3};
 /// Colours with at least this many nodes are computed on the rayon pool.
 pub const PARALLEL_COLOUR: usize = 1024;
 
-/// A hard tet (`α = 0`) is given the compliance at which its stiffness is `1 /
-/// HARD_TET_SHARE` times the inertia `m/h²` of its lightest corner, per unit
-/// gradient: stiff enough to hold the volume to about that share of what the inertia
+/// A hard tet (`α = 0`) is given the compliance at which its stiffness along its
+/// volume gradient is `1 / HARD_TET_SHARE` times the inertia `m/h²` of its lightest
+/// movable corner (gradients taken at the first substep of each new `h`): stiff enough to hold the volume to about that share of what the inertia
 /// alone would let it move, soft enough for the node steps to stay well conditioned.
 pub const HARD_TET_SHARE: f32 = 1e-4;
 
@@ -335,7 +335,8 @@ pub(super) fn forces(fr: &Frame, isl: &mut Island, vw: &mut Views<'_>) {
                 bd.alpha.push(a);
                 continue;
             }
-            // Hard: stiffness (1/α)|∇C|² = (m/h²) / share at the rest shape.
+            // Hard: stiffness (1/α)|∇C|² = (m/h²) / share, at the shape it has when
+            // this is made (the first substep at this `h`).
             let p = tet.map(|k| vw.x[k as usize]);
             let (_, g) = six_volume_and_gradients(p);
             let mut soft = f32::INFINITY;
