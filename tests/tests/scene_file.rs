@@ -6,13 +6,17 @@
 
 use glam::{Quat, Vec3};
 use std::path::{Path, PathBuf};
+use viscera::geometry::procedural::icosphere;
 use viscera::geometry::procedural::{box_tets, gallbladder, liver};
 use viscera::scene_file::{self, LoadedScene, SceneFile, SceneFileError};
 use viscera::scenes::{
     BeamScene, DefaultScene, LiverScene, GALLBLADDER_CENTER, GALLBLADDER_NODES, LIVER_CENTER,
     LIVER_NODES,
 };
-use viscera::{Material, NodeId, NodeKind, SceneBuilder, SolverSettings, World};
+use viscera::{
+    Elasticity, Material, NodeId, NodeKind, PronyTerm, SceneBuilder, SolverSettings, SpringMapping,
+    SpringMode, StrainLimit, Tissue, World,
+};
 
 fn scenes_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes")
@@ -66,6 +70,7 @@ fn every_scene_file_parses_builds_and_runs() {
         "cube_creep.toml",
         "gallbladder.toml",
         "liver.toml",
+        "liver_tissue.toml",
         "nonlinearity.toml",
         "recovery.toml",
         "relaxation.toml",
@@ -434,6 +439,36 @@ volume_compliance = false
 maxwell_stiffness = 1.0
 maxwell_viscosity = 2.0
 
+[tissues.wall]
+preset = "gallbladder"
+young = 2e4
+poisson = 0.4
+prony = [{ g = 0.2, tau = 0.1 }]
+density = 1050.0
+thickness = 0.002
+mass_damping = 2.0
+stiffness_damping = 0.001
+strain_limit = { max_stretch = 0.3 }
+toe_strain = 0.05
+pressure = 1.1
+constraint_damping = 0.01
+mapping = "lloyd"
+
+[tissues.gel]
+shear = 300.0
+bulk = 3e4
+prony = []
+strain_limit = false
+
+[tissues.rubber]
+preset = "liver"
+c10 = 100.0
+c01 = 50.0
+c20 = 0.0
+c11 = 0.0
+c02 = 0.0
+bulk = 5e4
+
 [[body]]
 name = "block"
 kind = "solid"
@@ -476,7 +511,7 @@ collision = { surface = 0.001 }
 name = "egg"
 kind = "hollow"
 shape = { type = "ellipsoid", center = [0.0, 0.1, 0.2], radii = [0.01, 0.008, 0.006], subdivisions = 1 }
-material = "soft"
+material = "wall"
 
 [[body]]
 name = "pair"
@@ -576,6 +611,29 @@ fn a_file_with_every_key_round_trips_builds_and_runs() {
     assert_eq!(limit.max_stretch, 0.2);
     assert_eq!(limit.max_compression, 0.5);
     assert_eq!(ball.material.b1, Material::gallbladder_calibrated().b1);
+    let egg = s.world.bodies()[2].tissue.as_ref().expect("a tissue body");
+    assert_eq!(
+        egg.elasticity,
+        Elasticity::Young {
+            young: 2e4,
+            poisson: 0.4
+        }
+    );
+    assert_eq!(egg.prony, vec![PronyTerm { g: 0.2, tau: 0.1 }]);
+    assert_eq!(egg.mapping, SpringMapping::Lloyd);
+    assert_eq!(
+        egg.strain_limit,
+        Some(StrainLimit {
+            max_stretch: 0.3,
+            max_compression: 0.5,
+            compliance: 0.0
+        })
+    );
+    assert_eq!(
+        (egg.toe_strain, egg.pressure, egg.constraint_damping),
+        (0.05, 1.1, 0.01)
+    );
+    assert!(s.world.bodies()[0].tissue.is_none());
     for _ in 0..7 {
         s.advance();
     }
@@ -648,7 +706,8 @@ fn an_unknown_material_names_its_line() {
     assert_eq!(
         e.to_string(),
         "scene.toml:7:1: body[0].material: unknown material 'livr' (defined: none; presets: \
-         soft_tissue, liver, gallbladder, liver_calibrated, gallbladder_calibrated)"
+         soft_tissue, liver, gallbladder, liver_calibrated, gallbladder_calibrated; tissue \
+         presets: tissue:soft_tissue, tissue:liver, tissue:gallbladder)"
     );
     let e = parse_err(&cube_with(
         "material = \"tissue\"\n[materials.tissue]\npreset = \"soft_tisue\"\n",
@@ -1134,4 +1193,258 @@ fn no_input_makes_it_panic() {
         }
     }
     assert!(failures.is_empty(), "panics: {failures:#?}");
+}
+
+/// The spring arrays of every island, as bits: the constants the builder made.
+fn spring_bits(w: &World) -> Vec<[u32; 6]> {
+    w.islands()
+        .iter()
+        .flat_map(|i| {
+            let s = &i.springs;
+            (0..s.len()).map(move |k| {
+                [
+                    s.rest_lengths[k],
+                    s.k1[k],
+                    s.k2[k],
+                    s.b1[k],
+                    s.maxwell_stiffness[k],
+                    s.maxwell_viscosity[k],
+                ]
+                .map(f32::to_bits)
+            })
+        })
+        .collect()
+}
+
+const TISSUE_SCENE: &str = r#"
+version = 1
+
+[settings]
+spring_mode = "constraint"
+
+[tissues.firm]
+preset = "liver"
+shear = 500.0
+bulk = 40000.0
+prony = [{ g = 0.3, tau = 0.1 }, { g = 0.2, tau = 0.02 }]
+toe_strain = 0.05
+stiffness_damping = 0.002
+strain_limit = { max_stretch = 0.4 }
+mapping = "lloyd"
+
+[[body]]
+name = "block"
+kind = "solid"
+shape = { type = "box", min = [0.0, 0.0, 0.0], size = [0.06, 0.03, 0.03], cells = [4, 2, 2] }
+material = "firm"
+pin = { below = { axis = "x", value = 1e-6 } }
+
+[[body]]
+name = "sac"
+kind = "hollow"
+shape = { type = "icosphere", center = [0.03, 0.015, 0.1], radius = 0.01, subdivisions = 1 }
+material = "tissue:soft_tissue"
+"#;
+
+/// A tissue body from a file: the same spring constants, tissue and motion as the
+/// same `Tissue` given to the `SceneBuilder` by hand.
+#[test]
+fn a_tissue_body_equals_the_builder_bit_for_bit() {
+    let file = scene_file::parse_str(TISSUE_SCENE, "tissue.toml").unwrap_or_else(|e| panic!("{e}"));
+    let mut from_file = file.build().unwrap_or_else(|e| panic!("{e}"));
+    let firm = Tissue {
+        elasticity: Elasticity::ShearBulk {
+            shear: 500.0,
+            bulk: 40000.0,
+        },
+        prony: vec![
+            PronyTerm { g: 0.3, tau: 0.1 },
+            PronyTerm { g: 0.2, tau: 0.02 },
+        ],
+        toe_strain: 0.05,
+        stiffness_damping: 0.002,
+        strain_limit: Some(StrainLimit {
+            max_stretch: 0.4,
+            max_compression: 0.5,
+            compliance: 0.0,
+        }),
+        mapping: SpringMapping::Lloyd,
+        ..Tissue::liver()
+    };
+    let mut b = SceneBuilder::new();
+    let mesh = box_tets(Vec3::ZERO, Vec3::new(0.06, 0.03, 0.03), [4, 2, 2]);
+    let block = b.solid("block", &mesh, &firm);
+    b.pin_where(block, |p| p.x < 1e-6);
+    let sac = icosphere(Vec3::new(0.03, 0.015, 0.1), 0.01, 1);
+    b.hollow("sac", &sac, &Tissue::soft_tissue());
+    b.settings(SolverSettings {
+        spring_mode: SpringMode::Constraint,
+        ..SolverSettings::default()
+    });
+    let (mut by_hand, _) = b.build().expect("valid");
+    let bodies = from_file.world.bodies();
+    assert_eq!(bodies[0].tissue.as_ref(), Some(&firm));
+    assert_eq!(bodies[1].tissue.as_ref(), Some(&Tissue::soft_tissue()));
+    let springs = spring_bits(&from_file.world);
+    // Two Prony terms: an extra Maxwell-only spring on every edge.
+    assert!(springs.len() > 2 * 100, "{} springs", springs.len());
+    assert_eq!(springs, spring_bits(&by_hand));
+    for _ in 0..20 {
+        from_file.advance();
+        by_hand.step();
+    }
+    assert_eq!(bits(&from_file.world), bits(&by_hand));
+    // It moved: the block sags, the sac falls.
+    assert_ne!(bits(&from_file.world), {
+        let (w, _) = b.build().expect("valid");
+        bits(&w)
+    });
+}
+
+/// `scenes/liver_tissue.toml` spells out `Tissue::liver()`.
+#[test]
+fn the_liver_tissue_file_is_the_liver_preset() {
+    let scene = load("liver_tissue.toml");
+    assert_eq!(
+        scene.world.bodies()[0].tissue.as_ref(),
+        Some(&Tissue::liver())
+    );
+    let named = scene_file::parse_str(
+        &std::fs::read_to_string(scenes_dir().join("liver_tissue.toml"))
+            .unwrap()
+            .replace("material = \"liver\"", "material = \"tissue:liver\""),
+        "liver_tissue.toml",
+    )
+    .unwrap_or_else(|e| panic!("{e}"))
+    .build()
+    .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(spring_bits(&named.world), spring_bits(&scene.world));
+}
+
+#[test]
+fn tissue_errors_point_at_their_key() {
+    let with = |table: &str| cube_with(&format!("material = \"t\"\n[tissues.t]\n{table}"));
+    // (table body, line, field, a piece of the message); the table starts on line 9.
+    let cases: [(&str, usize, &str, &str); 14] = [
+        (
+            "young = 1e4\npoisson = 0.45\nshear = 100.0\n",
+            11,
+            "tissues.t.shear",
+            "`shear` and `young` belong to different elasticity forms",
+        ),
+        (
+            "c10 = 100.0\nc01 = 0.0\nc20 = 0.0\nc11 = 0.0\nc02 = 0.0\nbulk = 1e5\npoisson = 0.3\n",
+            9,
+            "tissues.t.c10",
+            "`c10` and `poisson` belong to different elasticity forms",
+        ),
+        ("young = 1e4\n", 8, "tissues.t", "needs `poisson` too"),
+        ("bulk = 1e4\n", 9, "tissues.t.bulk", "`bulk` alone"),
+        (
+            "young = 1e4\npoisson = 0.2\n",
+            10,
+            "tissues.t.poisson",
+            "is below 1/4",
+        ),
+        (
+            "shear = 1000.0\nbulk = 1000.0\n",
+            10,
+            "tissues.t.bulk",
+            "below 5/3 of the shear modulus",
+        ),
+        (
+            "c10 = 10.0\nc01 = -20.0\nc20 = 0.0\nc11 = 0.0\nc02 = 0.0\nbulk = 1e5\n",
+            9,
+            "tissues.t.c10",
+            "c10 + c01",
+        ),
+        (
+            "prony = [{ g = 0.3, tau = 1.0 }, { g = 0.2, tau = -1.0 }]\n",
+            9,
+            "tissues.t.prony[1].tau",
+            "got -1",
+        ),
+        (
+            "prony = [{ g = 0.6, tau = 1.0 }, { g = 0.5, tau = 1.0 }]\n",
+            9,
+            "tissues.t.prony[1].g",
+            "sums to 1 or more",
+        ),
+        (
+            "density = 0.0\n",
+            9,
+            "tissues.t.density",
+            "must be finite and > 0",
+        ),
+        (
+            "strain_limit = { max_compression = 1.5 }\n",
+            9,
+            "tissues.t.strain_limit.max_compression",
+            "must be in [0, 1)",
+        ),
+        ("toe_strain = -0.1\n", 9, "tissues.t.toe_strain", "got -0.1"),
+        (
+            "mapping = \"lloid\"\n",
+            9,
+            "tissues.t.mapping",
+            "unknown variant `lloid`",
+        ),
+        ("yung = 1e4\n", 9, "tissues.t.yung", "unknown field `yung`"),
+    ];
+    for (table, line, field, message) in cases {
+        let e = parse_err(&with(table));
+        assert_eq!((e.line, e.field.as_str()), (line, field), "{table}: {e}");
+        assert!(e.message.contains(message), "{table}: {e}");
+    }
+    // A name in both tables.
+    let e = parse_err(&with(
+        "young = 1e4\npoisson = 0.3\n[materials.t]\nk2 = 1.0\n",
+    ));
+    assert_eq!((e.line, e.field.as_str()), (8, "tissues.t"), "{e}");
+    assert!(e.message.contains("defined in both"), "{e}");
+    // An unknown tissue preset, in a body and in a table.
+    let e = parse_err(&cube_with("material = \"tissue:kidney\"\n"));
+    assert_eq!(
+        e.to_string(),
+        "scene.toml:7:1: body[0].material: unknown tissue preset 'kidney' (tissue presets: \
+         tissue:soft_tissue, tissue:liver, tissue:gallbladder)"
+    );
+    let e = parse_err(&with("preset = \"liver_calibrated\"\n"));
+    assert_eq!((e.line, e.field.as_str()), (9, "tissues.t.preset"), "{e}");
+    // The prefix is kept for the presets.
+    let e = parse_err(&cube_with("[materials.\"tissue:x\"]\nk2 = 1.0\n"));
+    assert_eq!(e.field, "materials.\"tissue:x\"", "{e}");
+    assert_eq!(e.line, 7, "{e}");
+    // A custom body has nothing to map a tissue onto.
+    let e = parse_err(
+        "version = 1\n[[body]]\nname = \"pair\"\nkind = \"custom\"\nshape = { type = \"points\", \
+         positions = [[0.0, 0.0, 0.0], [0.01, 0.0, 0.0]], masses = [1.0, 1.0], edges = [[0, 1]] }\n\
+         material = \"tissue:liver\"\n",
+    );
+    assert_eq!((e.line, e.field.as_str()), (6, "body[0].material"), "{e}");
+    assert!(e.message.contains("custom body"), "{e}");
+    // A connection's springs take per-spring constants.
+    let e = parse_err(&format!(
+        "{}[[connect]]\na = \"cube\"\nb = \"cube\"\nmaterial = \"tissue:liver\"\npairs = [[0, 1]]\n",
+        cube_with("")
+    ));
+    assert_eq!(
+        (e.line, e.field.as_str()),
+        (10, "connect[0].material"),
+        "{e}"
+    );
+    assert!(e.message.contains("is a tissue"), "{e}");
+}
+
+#[test]
+fn tissue_tables_round_trip() {
+    let a = scene_file::parse_str(TISSUE_SCENE, "tissue.toml").unwrap_or_else(|e| panic!("{e}"));
+    let text = a.to_toml_string().expect("serializes");
+    assert!(text.contains("[tissues.firm]"), "{text}");
+    let b = scene_file::parse_str(&text, "tissue.toml").unwrap_or_else(|e| panic!("{text}\n{e}"));
+    assert_eq!(a, b);
+    assert_eq!(b.to_toml_string().expect("serializes"), text);
+    let mut c = b.clone();
+    c.tissues.get_mut("firm").unwrap().toe_strain = Some(0.06);
+    assert_ne!(a, c);
 }

@@ -7,7 +7,7 @@ use super::spec::{
     BodyKindSpec, BodySpec, OutputSpec, PhaseSpec, RelativeTo, SceneFile, Selection, ShapeSpec,
     ShapeType,
 };
-use super::validate::{self, find_material, rotation, R};
+use super::validate::{self, find_body_material, find_material, rotation, R};
 use crate::builder::{BuildError, BuildReport, Collision, ContactParams, SceneBuilder};
 use crate::data::NodeId;
 use crate::geometry::{procedural, TetMesh, TriMesh};
@@ -583,17 +583,17 @@ impl SceneFile {
         for (i, (b, g)) in self.bodies.iter().zip(&geometries).enumerate() {
             let here = root.key("body").index(i);
             let material = match &b.material {
-                Some(name) => find_material(self, &here.key("material"), name)?,
-                None => crate::Material::soft_tissue(),
+                Some(name) => find_body_material(self, &here.key("material"), name)?,
+                None => crate::BodyMaterial::Springs(crate::Material::soft_tissue()),
             };
             let id = match g {
-                Geometry::Solid(m) => builder.solid(&b.name, m, &material),
-                Geometry::Hollow(m) => builder.hollow(&b.name, m, &material),
+                Geometry::Solid(m) => builder.solid(&b.name, m, material),
+                Geometry::Hollow(m) => builder.hollow(&b.name, m, material),
                 Geometry::Custom {
                     positions,
                     masses,
                     edges,
-                } => builder.custom(&b.name, positions, masses, edges, &material),
+                } => builder.custom(&b.name, positions, masses, edges, material),
             };
             ids.push(id);
         }

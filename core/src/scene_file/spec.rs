@@ -281,6 +281,135 @@ pub struct StrainLimitSpec {
     pub compliance: Option<f32>,
 }
 
+/// A [`crate::Tissue`] preset constructor: what `[tissues.NAME] preset = ...` takes,
+/// and, as `tissue:NAME`, a body's `material`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TissuePreset {
+    /// [`crate::Tissue::soft_tissue`].
+    SoftTissue,
+    /// [`crate::Tissue::liver`].
+    Liver,
+    /// [`crate::Tissue::gallbladder`].
+    Gallbladder,
+}
+
+impl TissuePreset {
+    /// Every tissue preset, in declaration order.
+    pub const ALL: [Self; 3] = [Self::SoftTissue, Self::Liver, Self::Gallbladder];
+
+    /// The prefix that names a tissue preset in a body's `material`
+    /// (`material = "tissue:liver"`).
+    pub const PREFIX: &'static str = "tissue:";
+
+    /// The name the file uses in `preset = ...` (without the `tissue:` prefix).
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::SoftTissue => "soft_tissue",
+            Self::Liver => "liver",
+            Self::Gallbladder => "gallbladder",
+        }
+    }
+
+    /// The preset by its name (without the prefix).
+    #[must_use]
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|p| p.name() == name)
+    }
+
+    /// The tissue.
+    #[must_use]
+    pub fn tissue(self) -> crate::Tissue {
+        use crate::Tissue;
+        match self {
+            Self::SoftTissue => Tissue::soft_tissue(),
+            Self::Liver => Tissue::liver(),
+            Self::Gallbladder => Tissue::gallbladder(),
+        }
+    }
+}
+
+/// One term of a tissue's Prony series, `{ g = 0.235, tau = 0.27 }`
+/// ([`crate::tissue::PronyTerm`]).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PronySpec {
+    /// Relaxation fraction, in `(0, 1)`; the terms' sum below 1.
+    pub g: f32,
+    /// Relaxation time (s), > 0.
+    pub tau: f32,
+}
+
+/// `[tissues.NAME]`: a tissue preset with field overrides. Absent fields keep the
+/// preset's value; units as in [`crate::Tissue`]. The elasticity, if given, is one
+/// whole form: `young` + `poisson`, `shear` + `bulk`, or `c10`, `c01`, `c20`, `c11`,
+/// `c02` + `bulk` (Mooney–Rivlin); it replaces the preset's.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TissueSpec {
+    /// The preset the overrides apply to; default `soft_tissue`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub preset: Option<TissuePreset>,
+    /// Small-strain Young's modulus (Pa), with `poisson`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub young: Option<f32>,
+    /// Poisson's ratio, in `[1/4, 1/2)`, with `young`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub poisson: Option<f32>,
+    /// Shear modulus (Pa), with `bulk`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shear: Option<f32>,
+    /// Bulk modulus (Pa), with `shear` or with the Mooney–Rivlin constants.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bulk: Option<f32>,
+    /// Mooney–Rivlin `c10` (Pa).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub c10: Option<f32>,
+    /// Mooney–Rivlin `c01` (Pa).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub c01: Option<f32>,
+    /// Mooney–Rivlin `c20` (Pa).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub c20: Option<f32>,
+    /// Mooney–Rivlin `c11` (Pa).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub c11: Option<f32>,
+    /// Mooney–Rivlin `c02` (Pa).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub c02: Option<f32>,
+    /// Prony series of the shear modulus (replaces the preset's; `[]`: elastic).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub prony: Option<Vec<PronySpec>>,
+    /// Density (kg/m³).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub density: Option<f32>,
+    /// Wall thickness of a hollow body (m).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub thickness: Option<f32>,
+    /// Mass-proportional damping rate (1/s).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mass_damping: Option<f32>,
+    /// Stiffness-proportional damping time (s).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stiffness_damping: Option<f32>,
+    /// Strain limits, or `false` for none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub strain_limit: Option<OrOff<StrainLimitSpec>>,
+    /// Toe strain of the cubic-then-linear law (0: linear springs).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub toe_strain: Option<f32>,
+    /// Pressure factor of a hollow body's volume target.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pressure: Option<f32>,
+    /// XPBD constraint damping.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub constraint_damping: Option<f32>,
+    /// How a solid's spring constants are made from its tets.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mapping: Option<crate::tissue::SpringMapping>,
+}
+
 /// `body.kind`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -682,7 +811,8 @@ pub struct BodySpec {
     /// Offset applied to the shape (m).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub translate: Option<Vec3Spec>,
-    /// A material name from `[materials]`, or a preset name; default `soft_tissue`.
+    /// A name from `[materials]` or `[tissues]`, a material preset's name, or
+    /// `tissue:` and a tissue preset's name (`tissue:liver`); default `soft_tissue`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub material: Option<String>,
     /// Pinned nodes: a selection or a list of selections (their union).
@@ -903,6 +1033,9 @@ pub struct SceneFile {
     /// Named materials.
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub materials: BTreeMap<String, MaterialSpec>,
+    /// Named tissues (materials in physical units).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub tissues: BTreeMap<String, TissueSpec>,
     /// Bodies, in world order.
     #[serde(default, rename = "body", skip_serializing_if = "Vec::is_empty")]
     pub bodies: Vec<BodySpec>,
@@ -936,6 +1069,7 @@ impl PartialEq for SceneFile {
             && self.description == o.description
             && self.settings == o.settings
             && self.materials == o.materials
+            && self.tissues == o.tissues
             && self.bodies == o.bodies
             && self.planes == o.planes
             && self.contact == o.contact
@@ -954,6 +1088,7 @@ impl Default for SceneFile {
             description: None,
             settings: None,
             materials: BTreeMap::new(),
+            tissues: BTreeMap::new(),
             bodies: Vec::new(),
             planes: Vec::new(),
             contact: None,

@@ -5,11 +5,14 @@
 use super::error::{FieldPath, SceneFileError, Source};
 use super::spec::{
     BodyKindSpec, BoundSpec, MaterialSpec, OrOff, Preset, RelativeTo, RotationSpec, SceneFile,
-    Selection, SettingsSpec, ShapeSpec, ShapeType, ToolSpec,
+    Selection, SettingsSpec, ShapeSpec, ShapeType, StrainLimitSpec, TissuePreset, TissueSpec,
+    ToolSpec,
 };
+use crate::builder::BodyMaterial;
 use crate::geometry::procedural::MAX_SUBDIVISIONS;
 use crate::material::{Material, StrainLimit};
 use crate::solver::SolverSettings;
+use crate::tissue::{Elasticity, PronyTerm, Tissue};
 use crate::tool::ToolDesc;
 use glam::{Quat, Vec3};
 use std::collections::BTreeSet;
@@ -100,22 +103,7 @@ pub(crate) fn material(spec: &MaterialSpec) -> Material {
     set(&mut m.b0, spec.b0);
     set(&mut m.maxwell_stiffness, spec.maxwell_stiffness);
     set(&mut m.maxwell_viscosity, spec.maxwell_viscosity);
-    match &spec.strain_limit {
-        None => {}
-        Some(OrOff::Off) => m.strain_limit = None,
-        Some(OrOff::On(l)) => {
-            let base = m.strain_limit.unwrap_or(StrainLimit {
-                max_stretch: 0.5,
-                max_compression: 0.5,
-                compliance: 0.0,
-            });
-            m.strain_limit = Some(StrainLimit {
-                max_stretch: l.max_stretch.unwrap_or(base.max_stretch),
-                max_compression: l.max_compression.unwrap_or(base.max_compression),
-                compliance: l.compliance.unwrap_or(base.compliance),
-            });
-        }
-    }
+    m.strain_limit = strain_limit(m.strain_limit, spec.strain_limit.as_ref());
     match spec.volume_compliance {
         None => {}
         Some(OrOff::Off) => m.volume_compliance = None,
@@ -126,29 +114,264 @@ pub(crate) fn material(spec: &MaterialSpec) -> Material {
     m
 }
 
-/// The material called `name` (a `[materials]` entry or a preset), or an error at
-/// `path`.
+/// A preset's strain limit with a file's `strain_limit` applied: `false` removes it,
+/// a table overrides its fields (or, where there is none, those of
+/// `max_stretch = 0.5, max_compression = 0.5, compliance = 0`).
+fn strain_limit(
+    base: Option<StrainLimit>,
+    spec: Option<&OrOff<StrainLimitSpec>>,
+) -> Option<StrainLimit> {
+    match spec {
+        None => base,
+        Some(OrOff::Off) => None,
+        Some(OrOff::On(l)) => {
+            let base = base.unwrap_or(StrainLimit {
+                max_stretch: 0.5,
+                max_compression: 0.5,
+                compliance: 0.0,
+            });
+            Some(StrainLimit {
+                max_stretch: l.max_stretch.unwrap_or(base.max_stretch),
+                max_compression: l.max_compression.unwrap_or(base.max_compression),
+                compliance: l.compliance.unwrap_or(base.compliance),
+            })
+        }
+    }
+}
+
+/// The elasticity forms of a `[tissues]` table: name and keys (`bulk` last, as it
+/// belongs to two forms).
+const ELASTICITY_FORMS: [(&str, &[&str]); 3] = [
+    ("young + poisson", &["young", "poisson"]),
+    ("shear + bulk", &["shear", "bulk"]),
+    (
+        "c10, c01, c20, c11, c02 + bulk (Mooney–Rivlin)",
+        &["c10", "c01", "c20", "c11", "c02", "bulk"],
+    ),
+];
+
+const ONE_FORM: &str =
+    "give exactly one of young + poisson, shear + bulk, or c10, c01, c20, c11, c02 + bulk";
+
+/// The elasticity a `[tissues]` table gives, if it gives one; `here` is the table.
+fn tissue_elasticity(src: &Source, here: &FieldPath, t: &TissueSpec) -> R<Option<Elasticity>> {
+    let keys: [(&str, Option<f32>); 9] = [
+        ("young", t.young),
+        ("poisson", t.poisson),
+        ("shear", t.shear),
+        ("c10", t.c10),
+        ("c01", t.c01),
+        ("c20", t.c20),
+        ("c11", t.c11),
+        ("c02", t.c02),
+        ("bulk", t.bulk),
+    ];
+    let given: Vec<&str> = keys
+        .iter()
+        .filter(|(_, v)| v.is_some())
+        .map(|(k, _)| *k)
+        .collect();
+    let Some(&first) = given.first() else {
+        return Ok(None);
+    };
+    if given == ["bulk"] {
+        return Err(src.error(
+            &here.key("bulk"),
+            format!("`bulk` alone is not an elasticity: {ONE_FORM}"),
+        ));
+    }
+    // `first` is not `bulk` here, so it names one form.
+    let (form, form_keys) = ELASTICITY_FORMS
+        .into_iter()
+        .find(|(_, k)| k.contains(&first))
+        .unwrap_or(ELASTICITY_FORMS[0]);
+    if let Some(other) = given.iter().find(|k| !form_keys.contains(k)) {
+        return Err(src.error(
+            &here.key(other),
+            format!("`{other}` and `{first}` belong to different elasticity forms: {ONE_FORM}"),
+        ));
+    }
+    if let Some(missing) = form_keys.iter().find(|k| !given.contains(k)) {
+        return Err(src.error(
+            here,
+            format!(
+                "the elasticity {form} needs `{missing}` too (a tissue's elasticity replaces the preset's as a whole)"
+            ),
+        ));
+    }
+    let v = |x: Option<f32>| x.unwrap_or(0.0);
+    Ok(Some(match form_keys[0] {
+        "young" => Elasticity::Young {
+            young: v(t.young),
+            poisson: v(t.poisson),
+        },
+        "shear" => Elasticity::ShearBulk {
+            shear: v(t.shear),
+            bulk: v(t.bulk),
+        },
+        _ => Elasticity::MooneyRivlin {
+            c10: v(t.c10),
+            c01: v(t.c01),
+            c20: v(t.c20),
+            c11: v(t.c11),
+            c02: v(t.c02),
+            bulk: v(t.bulk),
+        },
+    }))
+}
+
+/// The tissue a `[tissues]` table (at `here`) describes; the elasticity forms are
+/// checked, the values are not (see [`check_tissue`]).
+pub(crate) fn tissue(src: &Source, here: &FieldPath, spec: &TissueSpec) -> R<Tissue> {
+    let mut t = spec.preset.unwrap_or(TissuePreset::SoftTissue).tissue();
+    if let Some(e) = tissue_elasticity(src, here, spec)? {
+        t.elasticity = e;
+    }
+    if let Some(p) = &spec.prony {
+        t.prony = p.iter().map(|p| PronyTerm { g: p.g, tau: p.tau }).collect();
+    }
+    let set = |dst: &mut f32, v: Option<f32>| {
+        if let Some(v) = v {
+            *dst = v;
+        }
+    };
+    set(&mut t.density, spec.density);
+    set(&mut t.thickness, spec.thickness);
+    set(&mut t.mass_damping, spec.mass_damping);
+    set(&mut t.stiffness_damping, spec.stiffness_damping);
+    t.strain_limit = strain_limit(t.strain_limit, spec.strain_limit.as_ref());
+    set(&mut t.toe_strain, spec.toe_strain);
+    set(&mut t.pressure, spec.pressure);
+    set(&mut t.constraint_damping, spec.constraint_damping);
+    if let Some(m) = spec.mapping {
+        t.mapping = m;
+    }
+    Ok(t)
+}
+
+/// Check a `[tissues]` table's values with [`Tissue::check`], the error located at
+/// the key it comes from (a Prony term's by its index).
+fn check_tissue(src: &Source, here: &FieldPath, spec: &TissueSpec) -> R<()> {
+    let t = tissue(src, here, spec)?;
+    let Err((field, value, reason)) = t.check() else {
+        return Ok(());
+    };
+    let mut p = here.clone();
+    if let Some(key) = field.strip_prefix("prony.") {
+        // The first term whose prefix of the series fails.
+        let n = (1..=t.prony.len())
+            .find(|&n| {
+                Tissue {
+                    prony: t.prony[..n].to_vec(),
+                    ..t.clone()
+                }
+                .check()
+                .is_err_and(|(f, ..)| f.starts_with("prony."))
+            })
+            .unwrap_or(1);
+        p = p.key("prony").index(n - 1).key(key);
+    } else {
+        let field = field.strip_prefix("elasticity.").unwrap_or(field);
+        // `c10 + c01`: the sum of two keys; point at the first.
+        let field = field.split(' ').next().unwrap_or(field);
+        for part in field.split('.') {
+            p = p.key(part);
+        }
+    }
+    Err(src.error(&p, format!("{reason}, got {value}")))
+}
+
+fn unknown_material(scene: &SceneFile, path: &FieldPath, name: &str) -> SceneFileError {
+    let defined: Vec<&str> = scene
+        .materials
+        .keys()
+        .chain(scene.tissues.keys())
+        .map(String::as_str)
+        .collect();
+    let presets: Vec<&str> = Preset::ALL.iter().map(|p| p.name()).collect();
+    let tissues: Vec<String> = TissuePreset::ALL
+        .iter()
+        .map(|p| format!("{}{}", TissuePreset::PREFIX, p.name()))
+        .collect();
+    scene.source.error(
+        path,
+        format!(
+            "unknown material '{name}' (defined: {}; presets: {}; tissue presets: {})",
+            if defined.is_empty() {
+                "none".to_owned()
+            } else {
+                defined.join(", ")
+            },
+            presets.join(", "),
+            tissues.join(", ")
+        ),
+    )
+}
+
+/// Whether `name` names a tissue: a `[tissues]` entry or `tissue:` and anything.
+fn names_tissue(scene: &SceneFile, name: &str) -> bool {
+    scene.tissues.contains_key(name) || name.starts_with(TissuePreset::PREFIX)
+}
+
+/// The per-spring material called `name` (a `[materials]` entry or a preset), or an
+/// error at `path` (a tissue's name is one: what takes this has no mesh to map it
+/// onto).
 pub(crate) fn find_material(scene: &SceneFile, path: &FieldPath, name: &str) -> R<Material> {
+    if names_tissue(scene, name) && !scene.materials.contains_key(name) {
+        return Err(scene.source.error(
+            path,
+            format!(
+                "'{name}' is a tissue; this takes per-spring constants: a [materials] entry or a material preset"
+            ),
+        ));
+    }
     if let Some(spec) = scene.materials.get(name) {
         return Ok(material(spec));
     }
     if let Some(p) = Preset::from_name(name) {
         return Ok(p.material());
     }
-    let defined: Vec<&str> = scene.materials.keys().map(String::as_str).collect();
-    let presets: Vec<&str> = Preset::ALL.iter().map(|p| p.name()).collect();
-    Err(scene.source.error(
-        path,
-        format!(
-            "unknown material '{name}' (defined: {}; presets: {})",
-            if defined.is_empty() {
-                "none".to_owned()
-            } else {
-                defined.join(", ")
-            },
-            presets.join(", ")
-        ),
-    ))
+    Err(unknown_material(scene, path, name))
+}
+
+/// What a body's `material = "NAME"` names: a `[tissues]` entry, a `[materials]`
+/// entry, `tissue:` and a tissue preset, or a material preset, in that order; or an
+/// error at `path`.
+pub(crate) fn find_body_material(
+    scene: &SceneFile,
+    path: &FieldPath,
+    name: &str,
+) -> R<BodyMaterial> {
+    if let Some(spec) = scene.tissues.get(name) {
+        let here = FieldPath::root().key("tissues").key(name);
+        return Ok(BodyMaterial::Tissue(tissue(&scene.source, &here, spec)?));
+    }
+    if let Some(spec) = scene.materials.get(name) {
+        return Ok(BodyMaterial::Springs(material(spec)));
+    }
+    if let Some(preset) = name.strip_prefix(TissuePreset::PREFIX) {
+        return match TissuePreset::from_name(preset) {
+            Some(p) => Ok(BodyMaterial::Tissue(p.tissue())),
+            None => {
+                let known: Vec<&str> = TissuePreset::ALL.iter().map(|p| p.name()).collect();
+                Err(scene.source.error(
+                    path,
+                    format!(
+                        "unknown tissue preset '{preset}' (tissue presets: {})",
+                        known
+                            .iter()
+                            .map(|k| format!("{}{k}", TissuePreset::PREFIX))
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ),
+                ))
+            }
+        };
+    }
+    if let Some(p) = Preset::from_name(name) {
+        return Ok(BodyMaterial::Springs(p.material()));
+    }
+    Err(unknown_material(scene, path, name))
 }
 
 /// The unit quaternion a rotation gives.
@@ -457,6 +680,34 @@ pub(crate) fn check(scene: &SceneFile) -> R<()> {
             return Err(src.error(&p, format!("{reason}, got {value}")));
         }
     }
+    for (table, names) in [
+        ("materials", scene.materials.keys().collect::<Vec<_>>()),
+        ("tissues", scene.tissues.keys().collect()),
+    ] {
+        for name in names {
+            if name.starts_with(TissuePreset::PREFIX) {
+                return Err(src.error(
+                    &root.key(table).key(name),
+                    format!(
+                        "a name starting with `{}` is kept for the tissue presets",
+                        TissuePreset::PREFIX
+                    ),
+                ));
+            }
+        }
+    }
+    for (name, spec) in &scene.tissues {
+        let here = root.key("tissues").key(name);
+        if scene.materials.contains_key(name) {
+            return Err(src.error(
+                &here,
+                format!(
+                    "'{name}' is defined in both [materials] and [tissues]: a body's `material` could not tell them apart"
+                ),
+            ));
+        }
+        check_tissue(src, &here, spec)?;
+    }
     unique(
         src,
         "body",
@@ -526,7 +777,15 @@ pub(crate) fn check(scene: &SceneFile) -> R<()> {
             finite3(src, &here.key("translate"), t)?;
         }
         if let Some(name) = &b.material {
-            find_material(scene, &here.key("material"), name)?;
+            let m = find_body_material(scene, &here.key("material"), name)?;
+            if b.kind == BodyKindSpec::Custom && matches!(m, BodyMaterial::Tissue(_)) {
+                return Err(src.error(
+                    &here.key("material"),
+                    format!(
+                        "'{name}' is a tissue, and a custom body has no tets or triangles to map it onto: give it a [materials] entry or a material preset"
+                    ),
+                ));
+            }
         }
         for (key, sel) in [("pin", &b.pin), ("kinematic", &b.kinematic)] {
             if let Some(sel) = sel {
