@@ -85,6 +85,40 @@
 #define VISC_SOLVER_HYBRID 2
 
 /**
+ * `ViscTissue::elasticity`: small-strain Young's modulus and Poisson's ratio
+ * (`young`, `poisson`).
+ */
+#define VISC_ELASTICITY_YOUNG 0
+
+/**
+ * `ViscTissue::elasticity`: shear and bulk moduli (`shear`, `bulk`).
+ */
+#define VISC_ELASTICITY_SHEAR_BULK 1
+
+/**
+ * `ViscTissue::elasticity`: five-constant Mooney–Rivlin and a bulk modulus (`c10`,
+ * `c01`, `c20`, `c11`, `c02`, `bulk`).
+ */
+#define VISC_ELASTICITY_MOONEY_RIVLIN 2
+
+/**
+ * `ViscTissue::mapping`: `k_e = Σ (5/2) μ V_t / l_e²` over the tets at the edge (the
+ * default).
+ */
+#define VISC_MAPPING_VOLUME_WEIGHTED 0
+
+/**
+ * `ViscTissue::mapping`: per tet, the non-negative spring constants that best fit the
+ * tet's linear finite-element stiffness (Lloyd et al.).
+ */
+#define VISC_MAPPING_LLOYD 1
+
+/**
+ * Most Prony terms a `ViscTissue` holds.
+ */
+#define VISC_MAX_PRONY 4
+
+/**
  * What a call returned. Every code but `VISC_OK` comes with a message from
  * `viscera_last_error_message` on the calling thread.
  */
@@ -245,6 +279,118 @@ typedef struct {
 } ViscMaterial;
 
 /**
+ * A tissue in physical units (mirrors viscera's `Tissue`, docs/tissue.md): the
+ * builder maps it onto each body's mesh. Only the elasticity fields of the form
+ * `elasticity` names are read (the library writes 0 in the others); only the first
+ * `n_prony` Prony terms are. Every field is checked when the body is added
+ * (`VISC_INVALID_ARGUMENT`, the message naming the field).
+ */
+typedef struct {
+    /**
+     * `VISC_ELASTICITY_YOUNG`, `VISC_ELASTICITY_SHEAR_BULK` or
+     * `VISC_ELASTICITY_MOONEY_RIVLIN`.
+     */
+    uint32_t elasticity;
+    /**
+     * Young's modulus (Pa), > 0 (`VISC_ELASTICITY_YOUNG`).
+     */
+    float young;
+    /**
+     * Poisson's ratio, in [1/4, 1/2) (`VISC_ELASTICITY_YOUNG`).
+     */
+    float poisson;
+    /**
+     * Shear modulus (Pa), > 0 (`VISC_ELASTICITY_SHEAR_BULK`).
+     */
+    float shear;
+    /**
+     * Bulk modulus (Pa), at least 5/3 of the shear modulus
+     * (`VISC_ELASTICITY_SHEAR_BULK`, `VISC_ELASTICITY_MOONEY_RIVLIN`).
+     */
+    float bulk;
+    /**
+     * Mooney–Rivlin `c10` (Pa); `2 (c10 + c01)` is the shear modulus, > 0.
+     */
+    float c10;
+    /**
+     * Mooney–Rivlin `c01` (Pa).
+     */
+    float c01;
+    /**
+     * Mooney–Rivlin `c20` (Pa).
+     */
+    float c20;
+    /**
+     * Mooney–Rivlin `c11` (Pa).
+     */
+    float c11;
+    /**
+     * Mooney–Rivlin `c02` (Pa).
+     */
+    float c02;
+    /**
+     * Prony terms in use, 0 to `VISC_MAX_PRONY`.
+     */
+    uint32_t n_prony;
+    /**
+     * Each term's relaxation fraction, in (0, 1); their sum below 1.
+     */
+    float prony_g[4];
+    /**
+     * Each term's relaxation time (s), > 0.
+     */
+    float prony_tau[4];
+    /**
+     * Density (kg/m³), > 0.
+     */
+    float density;
+    /**
+     * Wall thickness (m) of a hollow body, > 0; ignored for solids.
+     */
+    float thickness;
+    /**
+     * Mass-proportional damping rate (1/s), ≥ 0.
+     */
+    float mass_damping;
+    /**
+     * Stiffness-proportional damping time (s), ≥ 0.
+     */
+    float stiffness_damping;
+    /**
+     * 1: strain limits on the edges (the three fields below); 0: none.
+     */
+    uint32_t has_strain_limit;
+    /**
+     * Largest stretch, a fraction of rest length, ≥ 0.
+     */
+    float strain_max_stretch;
+    /**
+     * Largest compression, a fraction of rest length, in [0, 1).
+     */
+    float strain_max_compression;
+    /**
+     * Strain-limit compliance (m/N), ≥ 0.
+     */
+    float strain_compliance;
+    /**
+     * Toe strain of the cubic-then-linear law, ≥ 0 (0: linear springs).
+     */
+    float toe_strain;
+    /**
+     * A hollow body's target volume over its rest volume, > 0.
+     */
+    float pressure;
+    /**
+     * XPBD damping β of the volume and strain constraints, ≥ 0.
+     */
+    float constraint_damping;
+    /**
+     * `VISC_MAPPING_VOLUME_WEIGHTED` or `VISC_MAPPING_LLOYD`.
+     */
+    uint32_t mapping;
+} ViscTissue;
+
+/**
  * How a frame is advanced (mirrors viscera's `SolverSettings`).
  */
 typedef struct {
@@ -333,6 +479,24 @@ ViscStatus viscera_builder_add_hollow(ViscBuilder *builder,
                                       uint32_t *out_body);
 
 /**
+ * Add a hollow body of a tissue in physical units: as `viscera_builder_add_hollow`,
+ * a membrane of the tissue's wall thickness (`tissue->thickness`, which also sets
+ * the mass). The tissue is checked as by `viscera_builder_add_solid_tissue`.
+ *
+ * # Safety
+ * As `viscera_builder_add_hollow`, with `tissue` NULL or pointing to a
+ * `ViscTissue`.
+ */
+ViscStatus viscera_builder_add_hollow_tissue(ViscBuilder *builder,
+                                             const char *name,
+                                             const float *positions,
+                                             size_t n_nodes,
+                                             const uint32_t *triangles,
+                                             size_t n_triangles,
+                                             const ViscTissue *tissue,
+                                             uint32_t *out_body);
+
+/**
  * A constant external force `force` (N, `x, y, z`) on node `node` (body-local) of
  * `body`; change it later with `viscera_world_set_external_force`.
  *
@@ -381,6 +545,25 @@ ViscStatus viscera_builder_add_solid(ViscBuilder *builder,
                                      size_t n_tets,
                                      const ViscMaterial *material,
                                      uint32_t *out_body);
+
+/**
+ * Add a solid body of a tissue in physical units: as `viscera_builder_add_solid`,
+ * with the tissue's moduli mapped onto the tets (docs/tissue.md). The tissue is
+ * checked here: a bad enumeration, `n_prony` past `VISC_MAX_PRONY` or a value out of
+ * range is `VISC_INVALID_ARGUMENT`, the message naming the field
+ * (`tissue.poisson = 0.1 is below 1/4 ...`), and no body is added.
+ *
+ * # Safety
+ * As `viscera_builder_add_solid`, with `tissue` NULL or pointing to a `ViscTissue`.
+ */
+ViscStatus viscera_builder_add_solid_tissue(ViscBuilder *builder,
+                                            const char *name,
+                                            const float *positions,
+                                            size_t n_nodes,
+                                            const uint32_t *tets,
+                                            size_t n_tets,
+                                            const ViscTissue *tissue,
+                                            uint32_t *out_body);
 
 /**
  * Validate and build the scene, and write the new world to `*out` (free it with
@@ -542,6 +725,19 @@ ViscStatus viscera_settings_default(ViscSettings *out);
  * for a value that is not a status): NUL-terminated, never NULL, never to be freed.
  */
 const char *viscera_status_name(int32_t status);
+
+/**
+ * Write the tissue preset `name` to `out`: `"soft_tissue"` (E = 3 kPa, ν = 0.45,
+ * elastic), `"liver"` (the seed paper's Mooney–Rivlin liver with its Prony series)
+ * or `"gallbladder"` (a 1 MPa, 1.5 mm membrane), as viscera's `Tissue::soft_tissue`,
+ * `liver` and `gallbladder` give them. An unknown name is `VISC_INVALID_ARGUMENT`,
+ * with the known names in the message.
+ *
+ * # Safety
+ * `name` is NULL or a NUL-terminated string; `out` is NULL or points to a writable
+ * `ViscTissue`.
+ */
+ViscStatus viscera_tissue_preset(const char *name, ViscTissue *out);
 
 /**
  * The library's version, e.g. `"0.1.0"`: a static NUL-terminated string, never

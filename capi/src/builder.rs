@@ -3,12 +3,12 @@
 
 use crate::error::{guard, Error, ViscStatus};
 use crate::ffi::{self, Out};
-use crate::types::{ViscMaterial, ViscPose, ViscSettings};
+use crate::types::{ViscMaterial, ViscPose, ViscSettings, ViscTissue};
 use crate::world::{ViscWorld, WorldSource};
 use std::ffi::c_char;
 use viscera::geometry::{TetMesh, TriMesh};
 use viscera::glam::Vec3;
-use viscera::{BodyId, Collision, ContactParams, SceneBuilder, ToolDesc};
+use viscera::{BodyId, BodyMaterial, Collision, ContactParams, SceneBuilder, ToolDesc};
 
 /// A scene being recorded (opaque). Made by `viscera_builder_new`, freed by
 /// `viscera_builder_free`; building does not consume it.
@@ -129,22 +129,17 @@ pub unsafe extern "C" fn viscera_builder_add_solid(
     out_body: *mut u32,
 ) -> ViscStatus {
     guard(|| {
-        // SAFETY: the caller's contract for each pointer, as documented above.
-        let b = unsafe { ffi::get_mut(builder, "builder") }?;
-        // SAFETY: as above.
-        let name = unsafe { ffi::string(name, "name") }?;
-        // SAFETY: as above.
-        let positions = unsafe { read_positions(positions, n_nodes) }?;
-        // SAFETY: as above.
-        let tets = unsafe { read_indices::<4>(tets, n_tets, "tets") }?;
-        // SAFETY: as above.
-        let material = unsafe { ffi::read(material, "material") }?.to_material()?;
-        // SAFETY: as above.
-        let out = unsafe { Out::new(out_body, "out_body") }?;
-        let mesh = TetMesh { positions, tets };
-        let id = b.scene.solid(name, &mesh, &material);
-        out.write(b.push_body(id));
-        Ok(())
+        let material = || {
+            // SAFETY: the caller's contract: NULL or a readable ViscMaterial.
+            let m = unsafe { ffi::read(material, "material") }?.to_material()?;
+            Ok(BodyMaterial::Springs(m))
+        };
+        // SAFETY: the caller's contract, forwarded.
+        unsafe {
+            add_solid(
+                builder, name, positions, n_nodes, tets, n_tets, out_body, material,
+            )
+        }
     })
 }
 
@@ -169,26 +164,168 @@ pub unsafe extern "C" fn viscera_builder_add_hollow(
     out_body: *mut u32,
 ) -> ViscStatus {
     guard(|| {
-        // SAFETY: the caller's contract for each pointer, as documented above.
-        let b = unsafe { ffi::get_mut(builder, "builder") }?;
-        // SAFETY: as above.
-        let name = unsafe { ffi::string(name, "name") }?;
-        // SAFETY: as above.
-        let positions = unsafe { read_positions(positions, n_nodes) }?;
-        // SAFETY: as above.
-        let triangles = unsafe { read_indices::<3>(triangles, n_triangles, "triangles") }?;
-        // SAFETY: as above.
-        let material = unsafe { ffi::read(material, "material") }?.to_material()?;
-        // SAFETY: as above.
-        let out = unsafe { Out::new(out_body, "out_body") }?;
-        let mesh = TriMesh {
-            positions,
-            triangles,
+        let material = || {
+            // SAFETY: the caller's contract: NULL or a readable ViscMaterial.
+            let m = unsafe { ffi::read(material, "material") }?.to_material()?;
+            Ok(BodyMaterial::Springs(m))
         };
-        let id = b.scene.hollow(name, &mesh, &material);
-        out.write(b.push_body(id));
-        Ok(())
+        // SAFETY: the caller's contract, forwarded.
+        unsafe {
+            add_hollow(
+                builder,
+                name,
+                positions,
+                n_nodes,
+                triangles,
+                n_triangles,
+                out_body,
+                material,
+            )
+        }
     })
+}
+
+/// Add a solid body of a tissue in physical units: as `viscera_builder_add_solid`,
+/// with the tissue's moduli mapped onto the tets (docs/tissue.md). The tissue is
+/// checked here: a bad enumeration, `n_prony` past `VISC_MAX_PRONY` or a value out of
+/// range is `VISC_INVALID_ARGUMENT`, the message naming the field
+/// (`tissue.poisson = 0.1 is below 1/4 ...`), and no body is added.
+///
+/// # Safety
+/// As `viscera_builder_add_solid`, with `tissue` NULL or pointing to a `ViscTissue`.
+#[no_mangle]
+pub unsafe extern "C" fn viscera_builder_add_solid_tissue(
+    builder: *mut ViscBuilder,
+    name: *const c_char,
+    positions: *const f32,
+    n_nodes: usize,
+    tets: *const u32,
+    n_tets: usize,
+    tissue: *const ViscTissue,
+    out_body: *mut u32,
+) -> ViscStatus {
+    guard(|| {
+        let material = || {
+            // SAFETY: the caller's contract: NULL or a readable ViscTissue.
+            let m = unsafe { ffi::read(tissue, "tissue") }?.to_tissue()?;
+            Ok(BodyMaterial::Tissue(m))
+        };
+        // SAFETY: the caller's contract, forwarded.
+        unsafe {
+            add_solid(
+                builder, name, positions, n_nodes, tets, n_tets, out_body, material,
+            )
+        }
+    })
+}
+
+/// Add a hollow body of a tissue in physical units: as `viscera_builder_add_hollow`,
+/// a membrane of the tissue's wall thickness (`tissue->thickness`, which also sets
+/// the mass). The tissue is checked as by `viscera_builder_add_solid_tissue`.
+///
+/// # Safety
+/// As `viscera_builder_add_hollow`, with `tissue` NULL or pointing to a
+/// `ViscTissue`.
+#[no_mangle]
+pub unsafe extern "C" fn viscera_builder_add_hollow_tissue(
+    builder: *mut ViscBuilder,
+    name: *const c_char,
+    positions: *const f32,
+    n_nodes: usize,
+    triangles: *const u32,
+    n_triangles: usize,
+    tissue: *const ViscTissue,
+    out_body: *mut u32,
+) -> ViscStatus {
+    guard(|| {
+        let material = || {
+            // SAFETY: the caller's contract: NULL or a readable ViscTissue.
+            let m = unsafe { ffi::read(tissue, "tissue") }?.to_tissue()?;
+            Ok(BodyMaterial::Tissue(m))
+        };
+        // SAFETY: the caller's contract, forwarded.
+        unsafe {
+            add_hollow(
+                builder,
+                name,
+                positions,
+                n_nodes,
+                triangles,
+                n_triangles,
+                out_body,
+                material,
+            )
+        }
+    })
+}
+
+/// What `viscera_builder_add_solid` and `_add_solid_tissue` share; `material` reads
+/// the body's material (after the mesh, before `out_body`, in the order the
+/// arguments are checked).
+///
+/// # Safety
+/// As `viscera_builder_add_solid`.
+#[allow(clippy::too_many_arguments)]
+unsafe fn add_solid(
+    builder: *mut ViscBuilder,
+    name: *const c_char,
+    positions: *const f32,
+    n_nodes: usize,
+    tets: *const u32,
+    n_tets: usize,
+    out_body: *mut u32,
+    material: impl FnOnce() -> crate::error::Result<BodyMaterial>,
+) -> crate::error::Result<()> {
+    // SAFETY: the caller's contract for each pointer.
+    let b = unsafe { ffi::get_mut(builder, "builder") }?;
+    // SAFETY: as above.
+    let name = unsafe { ffi::string(name, "name") }?;
+    // SAFETY: as above.
+    let positions = unsafe { read_positions(positions, n_nodes) }?;
+    // SAFETY: as above.
+    let tets = unsafe { read_indices::<4>(tets, n_tets, "tets") }?;
+    let material = material()?;
+    // SAFETY: as above.
+    let out = unsafe { Out::new(out_body, "out_body") }?;
+    let mesh = TetMesh { positions, tets };
+    let id = b.scene.solid(name, &mesh, material);
+    out.write(b.push_body(id));
+    Ok(())
+}
+
+/// What `viscera_builder_add_hollow` and `_add_hollow_tissue` share.
+///
+/// # Safety
+/// As `viscera_builder_add_hollow`.
+#[allow(clippy::too_many_arguments)]
+unsafe fn add_hollow(
+    builder: *mut ViscBuilder,
+    name: *const c_char,
+    positions: *const f32,
+    n_nodes: usize,
+    triangles: *const u32,
+    n_triangles: usize,
+    out_body: *mut u32,
+    material: impl FnOnce() -> crate::error::Result<BodyMaterial>,
+) -> crate::error::Result<()> {
+    // SAFETY: the caller's contract for each pointer.
+    let b = unsafe { ffi::get_mut(builder, "builder") }?;
+    // SAFETY: as above.
+    let name = unsafe { ffi::string(name, "name") }?;
+    // SAFETY: as above.
+    let positions = unsafe { read_positions(positions, n_nodes) }?;
+    // SAFETY: as above.
+    let triangles = unsafe { read_indices::<3>(triangles, n_triangles, "triangles") }?;
+    let material = material()?;
+    // SAFETY: as above.
+    let out = unsafe { Out::new(out_body, "out_body") }?;
+    let mesh = TriMesh {
+        positions,
+        triangles,
+    };
+    let id = b.scene.hollow(name, &mesh, material);
+    out.write(b.push_body(id));
+    Ok(())
 }
 
 /// Pin `n` nodes of `body` (body-local indices): they never move.

@@ -1,12 +1,14 @@
-//! The plain parameter structs (`ViscMaterial`, `ViscSettings`, `ViscPose`), their
-//! defaults and presets, and their conversion to and from viscera's types.
+//! The plain parameter structs (`ViscMaterial`, `ViscTissue`, `ViscSettings`,
+//! `ViscPose`), their defaults and presets, and their conversion to and from
+//! viscera's types.
 
 use crate::error::{guard, Error, Result, ViscStatus};
 use crate::ffi::{self, Out};
 use std::ffi::c_char;
 use viscera::glam::{Quat, Vec3};
 use viscera::{
-    Dashpot, Kernels, Material, Solver, SolverSettings, SpringMode, StrainLimit, ToolPose,
+    Dashpot, Elasticity, Kernels, Material, PronyTerm, Solver, SolverSettings, SpringMapping,
+    SpringMode, StrainLimit, Tissue, ToolPose,
 };
 
 /// `ViscSettings::dashpot`: explicit where stable, implicit elsewhere (the default).
@@ -141,6 +143,285 @@ impl ViscMaterial {
             constraint_damping: self.constraint_damping,
         })
     }
+}
+
+/// `ViscTissue::elasticity`: small-strain Young's modulus and Poisson's ratio
+/// (`young`, `poisson`).
+pub const VISC_ELASTICITY_YOUNG: u32 = 0;
+/// `ViscTissue::elasticity`: shear and bulk moduli (`shear`, `bulk`).
+pub const VISC_ELASTICITY_SHEAR_BULK: u32 = 1;
+/// `ViscTissue::elasticity`: five-constant Mooney–Rivlin and a bulk modulus (`c10`,
+/// `c01`, `c20`, `c11`, `c02`, `bulk`).
+pub const VISC_ELASTICITY_MOONEY_RIVLIN: u32 = 2;
+
+/// `ViscTissue::mapping`: `k_e = Σ (5/2) μ V_t / l_e²` over the tets at the edge (the
+/// default).
+pub const VISC_MAPPING_VOLUME_WEIGHTED: u32 = 0;
+/// `ViscTissue::mapping`: per tet, the non-negative spring constants that best fit the
+/// tet's linear finite-element stiffness (Lloyd et al.).
+pub const VISC_MAPPING_LLOYD: u32 = 1;
+
+/// Most Prony terms a `ViscTissue` holds.
+pub const VISC_MAX_PRONY: u32 = 4;
+
+/// A tissue in physical units (mirrors viscera's `Tissue`, docs/tissue.md): the
+/// builder maps it onto each body's mesh. Only the elasticity fields of the form
+/// `elasticity` names are read (the library writes 0 in the others); only the first
+/// `n_prony` Prony terms are. Every field is checked when the body is added
+/// (`VISC_INVALID_ARGUMENT`, the message naming the field).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ViscTissue {
+    /// `VISC_ELASTICITY_YOUNG`, `VISC_ELASTICITY_SHEAR_BULK` or
+    /// `VISC_ELASTICITY_MOONEY_RIVLIN`.
+    pub elasticity: u32,
+    /// Young's modulus (Pa), > 0 (`VISC_ELASTICITY_YOUNG`).
+    pub young: f32,
+    /// Poisson's ratio, in [1/4, 1/2) (`VISC_ELASTICITY_YOUNG`).
+    pub poisson: f32,
+    /// Shear modulus (Pa), > 0 (`VISC_ELASTICITY_SHEAR_BULK`).
+    pub shear: f32,
+    /// Bulk modulus (Pa), at least 5/3 of the shear modulus
+    /// (`VISC_ELASTICITY_SHEAR_BULK`, `VISC_ELASTICITY_MOONEY_RIVLIN`).
+    pub bulk: f32,
+    /// Mooney–Rivlin `c10` (Pa); `2 (c10 + c01)` is the shear modulus, > 0.
+    pub c10: f32,
+    /// Mooney–Rivlin `c01` (Pa).
+    pub c01: f32,
+    /// Mooney–Rivlin `c20` (Pa).
+    pub c20: f32,
+    /// Mooney–Rivlin `c11` (Pa).
+    pub c11: f32,
+    /// Mooney–Rivlin `c02` (Pa).
+    pub c02: f32,
+    /// Prony terms in use, 0 to `VISC_MAX_PRONY`.
+    pub n_prony: u32,
+    /// Each term's relaxation fraction, in (0, 1); their sum below 1.
+    pub prony_g: [f32; 4],
+    /// Each term's relaxation time (s), > 0.
+    pub prony_tau: [f32; 4],
+    /// Density (kg/m³), > 0.
+    pub density: f32,
+    /// Wall thickness (m) of a hollow body, > 0; ignored for solids.
+    pub thickness: f32,
+    /// Mass-proportional damping rate (1/s), ≥ 0.
+    pub mass_damping: f32,
+    /// Stiffness-proportional damping time (s), ≥ 0.
+    pub stiffness_damping: f32,
+    /// 1: strain limits on the edges (the three fields below); 0: none.
+    pub has_strain_limit: u32,
+    /// Largest stretch, a fraction of rest length, ≥ 0.
+    pub strain_max_stretch: f32,
+    /// Largest compression, a fraction of rest length, in [0, 1).
+    pub strain_max_compression: f32,
+    /// Strain-limit compliance (m/N), ≥ 0.
+    pub strain_compliance: f32,
+    /// Toe strain of the cubic-then-linear law, ≥ 0 (0: linear springs).
+    pub toe_strain: f32,
+    /// A hollow body's target volume over its rest volume, > 0.
+    pub pressure: f32,
+    /// XPBD damping β of the volume and strain constraints, ≥ 0.
+    pub constraint_damping: f32,
+    /// `VISC_MAPPING_VOLUME_WEIGHTED` or `VISC_MAPPING_LLOYD`.
+    pub mapping: u32,
+}
+
+impl From<&Tissue> for ViscTissue {
+    /// The tissue as the C struct; a series longer than `VISC_MAX_PRONY` is cut (no
+    /// preset has one).
+    fn from(t: &Tissue) -> Self {
+        let mut c = Self::default();
+        match t.elasticity {
+            Elasticity::Young { young, poisson } => {
+                c.elasticity = VISC_ELASTICITY_YOUNG;
+                c.young = young;
+                c.poisson = poisson;
+            }
+            Elasticity::ShearBulk { shear, bulk } => {
+                c.elasticity = VISC_ELASTICITY_SHEAR_BULK;
+                c.shear = shear;
+                c.bulk = bulk;
+            }
+            Elasticity::MooneyRivlin {
+                c10,
+                c01,
+                c20,
+                c11,
+                c02,
+                bulk,
+            } => {
+                c.elasticity = VISC_ELASTICITY_MOONEY_RIVLIN;
+                (c.c10, c.c01, c.c20, c.c11, c.c02, c.bulk) = (c10, c01, c20, c11, c02, bulk);
+            }
+        }
+        for (k, p) in t.prony.iter().take(VISC_MAX_PRONY as usize).enumerate() {
+            c.prony_g[k] = p.g;
+            c.prony_tau[k] = p.tau;
+            c.n_prony += 1;
+        }
+        let limit = t.strain_limit;
+        c.density = t.density;
+        c.thickness = t.thickness;
+        c.mass_damping = t.mass_damping;
+        c.stiffness_damping = t.stiffness_damping;
+        c.has_strain_limit = u32::from(limit.is_some());
+        c.strain_max_stretch = limit.map_or(0.0, |l| l.max_stretch);
+        c.strain_max_compression = limit.map_or(0.0, |l| l.max_compression);
+        c.strain_compliance = limit.map_or(0.0, |l| l.compliance);
+        c.toe_strain = t.toe_strain;
+        c.pressure = t.pressure;
+        c.constraint_damping = t.constraint_damping;
+        c.mapping = match t.mapping {
+            SpringMapping::VolumeWeighted => VISC_MAPPING_VOLUME_WEIGHTED,
+            SpringMapping::Lloyd => VISC_MAPPING_LLOYD,
+        };
+        c
+    }
+}
+
+/// The `ViscTissue` field a `Tissue::check` field name stands for (`k`: the Prony
+/// term, where the field is one).
+fn tissue_field(field: &str, k: usize) -> String {
+    if let Some(f) = field.strip_prefix("elasticity.") {
+        return f.to_owned();
+    }
+    if let Some(f) = field.strip_prefix("prony.") {
+        return format!("prony_{f}[{k}]");
+    }
+    if let Some(f) = field.strip_prefix("strain_limit.") {
+        return format!(
+            "strain_{}",
+            f.strip_prefix("max_")
+                .map_or(f.to_owned(), |m| format!("max_{m}"))
+        );
+    }
+    field.to_owned()
+}
+
+impl ViscTissue {
+    /// The viscera tissue, every field checked: the enumerations, `n_prony`, the
+    /// flag, then the values ([`Tissue::check`]), the message naming the field as
+    /// `tissue.FIELD`.
+    pub(crate) fn to_tissue(self) -> Result<Tissue> {
+        let elasticity = match self.elasticity {
+            VISC_ELASTICITY_YOUNG => Elasticity::Young {
+                young: self.young,
+                poisson: self.poisson,
+            },
+            VISC_ELASTICITY_SHEAR_BULK => Elasticity::ShearBulk {
+                shear: self.shear,
+                bulk: self.bulk,
+            },
+            VISC_ELASTICITY_MOONEY_RIVLIN => Elasticity::MooneyRivlin {
+                c10: self.c10,
+                c01: self.c01,
+                c20: self.c20,
+                c11: self.c11,
+                c02: self.c02,
+                bulk: self.bulk,
+            },
+            v => {
+                return Err(Error::invalid(format!(
+                    "tissue.elasticity = {v} is not one of 0 (YOUNG), 1 (SHEAR_BULK), 2 (MOONEY_RIVLIN)"
+                )))
+            }
+        };
+        let mapping = match self.mapping {
+            VISC_MAPPING_VOLUME_WEIGHTED => SpringMapping::VolumeWeighted,
+            VISC_MAPPING_LLOYD => SpringMapping::Lloyd,
+            v => {
+                return Err(Error::invalid(format!(
+                    "tissue.mapping = {v} is not one of 0 (VOLUME_WEIGHTED), 1 (LLOYD)"
+                )))
+            }
+        };
+        if self.n_prony > VISC_MAX_PRONY {
+            return Err(Error::invalid(format!(
+                "tissue.n_prony = {} is more than VISC_MAX_PRONY ({VISC_MAX_PRONY})",
+                self.n_prony
+            )));
+        }
+        let limit = flag("tissue.has_strain_limit", self.has_strain_limit)?;
+        let n = self.n_prony as usize;
+        let t = Tissue {
+            elasticity,
+            prony: (0..n)
+                .map(|k| PronyTerm {
+                    g: self.prony_g[k],
+                    tau: self.prony_tau[k],
+                })
+                .collect(),
+            density: self.density,
+            thickness: self.thickness,
+            mass_damping: self.mass_damping,
+            stiffness_damping: self.stiffness_damping,
+            strain_limit: limit.then_some(StrainLimit {
+                max_stretch: self.strain_max_stretch,
+                max_compression: self.strain_max_compression,
+                compliance: self.strain_compliance,
+            }),
+            toe_strain: self.toe_strain,
+            pressure: self.pressure,
+            constraint_damping: self.constraint_damping,
+            mapping,
+        };
+        if let Err((field, value, reason)) = t.check() {
+            // A Prony field: the first term whose prefix of the series fails.
+            let k = (1..=n)
+                .find(|&m| {
+                    Tissue {
+                        prony: t.prony[..m].to_vec(),
+                        ..t.clone()
+                    }
+                    .check()
+                    .is_err_and(|(f, ..)| f.starts_with("prony."))
+                })
+                .map_or(0, |m| m - 1);
+            return Err(Error::invalid(format!(
+                "tissue.{} = {value} {reason}",
+                tissue_field(field, k)
+            )));
+        }
+        Ok(t)
+    }
+}
+
+/// The names `viscera_tissue_preset` knows, with their tissues.
+const TISSUE_PRESETS: [(&str, fn() -> Tissue); 3] = [
+    ("soft_tissue", Tissue::soft_tissue),
+    ("liver", Tissue::liver),
+    ("gallbladder", Tissue::gallbladder),
+];
+
+/// Write the tissue preset `name` to `out`: `"soft_tissue"` (E = 3 kPa, ν = 0.45,
+/// elastic), `"liver"` (the seed paper's Mooney–Rivlin liver with its Prony series)
+/// or `"gallbladder"` (a 1 MPa, 1.5 mm membrane), as viscera's `Tissue::soft_tissue`,
+/// `liver` and `gallbladder` give them. An unknown name is `VISC_INVALID_ARGUMENT`,
+/// with the known names in the message.
+///
+/// # Safety
+/// `name` is NULL or a NUL-terminated string; `out` is NULL or points to a writable
+/// `ViscTissue`.
+#[no_mangle]
+pub unsafe extern "C" fn viscera_tissue_preset(
+    name: *const c_char,
+    out: *mut ViscTissue,
+) -> ViscStatus {
+    guard(|| {
+        // SAFETY: the caller's contract: NULL or a NUL-terminated string.
+        let name = unsafe { ffi::string(name, "name") }?;
+        // SAFETY: the caller's contract: NULL or a writable ViscTissue.
+        let out = unsafe { Out::new(out, "out") }?;
+        let Some((_, make)) = TISSUE_PRESETS.iter().find(|(n, _)| *n == name) else {
+            let known: Vec<&str> = TISSUE_PRESETS.iter().map(|(n, _)| *n).collect();
+            return Err(Error::invalid(format!(
+                "unknown tissue preset '{name}'; known: {}",
+                known.join(", ")
+            )));
+        };
+        out.write(ViscTissue::from(&make()));
+        Ok(())
+    })
 }
 
 /// How a frame is advanced (mirrors viscera's `SolverSettings`).
@@ -426,6 +707,94 @@ mod tests {
         assert_eq!(
             ViscMaterial::from(&no_options).to_material().unwrap(),
             no_options
+        );
+    }
+
+    #[test]
+    fn tissue_layout_and_presets_round_trip() {
+        assert_eq!(size_of::<ViscTissue>(), 31 * 4);
+        assert_eq!(align_of::<ViscTissue>(), 4);
+        assert_eq!(offset_of!(ViscTissue, prony_g), 11 * 4);
+        assert_eq!(offset_of!(ViscTissue, mapping), 30 * 4);
+        for (name, make) in TISSUE_PRESETS {
+            let t = make();
+            assert_eq!(ViscTissue::from(&t).to_tissue().unwrap(), t, "{name}");
+        }
+        let t = Tissue {
+            elasticity: Elasticity::ShearBulk {
+                shear: 100.0,
+                bulk: 1e4,
+            },
+            strain_limit: Some(StrainLimit {
+                max_stretch: 0.3,
+                max_compression: 0.2,
+                compliance: 1e-3,
+            }),
+            mapping: SpringMapping::Lloyd,
+            ..Tissue::liver()
+        };
+        assert_eq!(ViscTissue::from(&t).to_tissue().unwrap(), t);
+    }
+
+    #[test]
+    fn bad_tissue_fields_are_named() {
+        let msg = |c: ViscTissue| c.to_tissue().unwrap_err().message;
+        let liver = ViscTissue::from(&Tissue::liver());
+        assert_eq!(
+            msg(ViscTissue {
+                elasticity: 3,
+                ..liver
+            }),
+            "tissue.elasticity = 3 is not one of 0 (YOUNG), 1 (SHEAR_BULK), 2 (MOONEY_RIVLIN)"
+        );
+        assert_eq!(
+            msg(ViscTissue {
+                mapping: 7,
+                ..liver
+            }),
+            "tissue.mapping = 7 is not one of 0 (VOLUME_WEIGHTED), 1 (LLOYD)"
+        );
+        assert_eq!(
+            msg(ViscTissue {
+                n_prony: 5,
+                ..liver
+            }),
+            "tissue.n_prony = 5 is more than VISC_MAX_PRONY (4)"
+        );
+        assert_eq!(
+            msg(ViscTissue {
+                has_strain_limit: 2,
+                ..liver
+            }),
+            "tissue.has_strain_limit = 2 must be 0 or 1"
+        );
+        let mut c = liver;
+        c.prony_tau[1] = 0.0;
+        assert_eq!(msg(c), "tissue.prony_tau[1] = 0 must be finite and > 0");
+        let mut c = liver;
+        c.has_strain_limit = 1;
+        c.strain_max_compression = 1.0;
+        assert_eq!(
+            msg(c),
+            "tissue.strain_max_compression = 1 must be in [0, 1)"
+        );
+        assert!(msg(ViscTissue {
+            bulk: 10.0,
+            ..liver
+        })
+        .starts_with("tissue.bulk = 10 is below 5/3"));
+        let young = ViscTissue::from(&Tissue::soft_tissue());
+        assert!(msg(ViscTissue {
+            poisson: 0.1,
+            ..young
+        })
+        .starts_with("tissue.poisson = 0.1 is below 1/4"));
+        assert_eq!(
+            msg(ViscTissue {
+                density: -1.0,
+                ..young
+            }),
+            "tissue.density = -1 must be finite and > 0"
         );
     }
 

@@ -15,8 +15,8 @@ use viscera::geometry::procedural;
 use viscera::glam::{Quat, Vec3};
 use viscera::scenes::DefaultScene;
 use viscera::{
-    Collision, ContactParams, Dashpot, Kernels, Material, NodeId, SceneBuilder, Solver,
-    SolverSettings, ToolDesc, ToolId, ToolPose, World,
+    Collision, ContactParams, Dashpot, Elasticity, Kernels, Material, NodeId, PronyTerm,
+    SceneBuilder, Solver, SolverSettings, SpringMapping, Tissue, ToolDesc, ToolId, ToolPose, World,
 };
 use viscera_capi::*;
 
@@ -1571,4 +1571,258 @@ fn scene_file_paths_are_checked() {
     // SAFETY: a NUL-terminated path, NULL out.
     let s = unsafe { viscera_world_from_scene_file(path.as_ptr(), null_mut()) };
     fails(s, ViscStatus::VISC_NULL_POINTER, "out is NULL");
+}
+
+/// A tissue preset through the C API.
+fn tissue_preset(name: &str) -> ViscTissue {
+    let c = CString::new(name).unwrap();
+    let mut t = ViscTissue::default();
+    // SAFETY: a NUL-terminated name and a writable struct.
+    ok(unsafe { viscera_tissue_preset(c.as_ptr(), &mut t) });
+    t
+}
+
+/// `viscera_builder_add_solid_tissue` on the beam; the status.
+fn add_tissue_beam(b: &B, t: *const ViscTissue, body: *mut u32) -> ViscStatus {
+    let mesh = beam_mesh();
+    let name = CString::new("beam").unwrap();
+    let pos = flat(&mesh.positions);
+    // SAFETY: the arrays hold the stated counts; `t` is NULL or a live struct.
+    unsafe {
+        viscera_builder_add_solid_tissue(
+            b.0,
+            name.as_ptr(),
+            pos.as_ptr(),
+            mesh.positions.len(),
+            mesh.tets.as_flattened().as_ptr(),
+            mesh.tets.len(),
+            t,
+            body,
+        )
+    }
+}
+
+#[test]
+fn tissue_presets_mirror_viscera() {
+    for (name, want) in [
+        ("soft_tissue", Tissue::soft_tissue()),
+        ("liver", Tissue::liver()),
+        ("gallbladder", Tissue::gallbladder()),
+    ] {
+        let t = tissue_preset(name);
+        assert_eq!(t, ViscTissue::from(&want), "{name}");
+    }
+    let liver = tissue_preset("liver");
+    assert_eq!(liver.elasticity, VISC_ELASTICITY_MOONEY_RIVLIN);
+    assert_eq!((liver.c10, liver.c01), (242.3, -53.4));
+    assert_eq!(liver.n_prony, 2);
+    assert_eq!((liver.prony_g[0], liver.prony_tau[0]), (0.235, 0.27));
+    assert_eq!(liver.mapping, VISC_MAPPING_VOLUME_WEIGHTED);
+    assert_eq!(
+        tissue_preset("soft_tissue").elasticity,
+        VISC_ELASTICITY_YOUNG
+    );
+    let mut t = ViscTissue::default();
+    let name = CString::new("kidney").unwrap();
+    // SAFETY: a NUL-terminated name, a writable struct.
+    let s = unsafe { viscera_tissue_preset(name.as_ptr(), &mut t) };
+    fails(
+        s,
+        ViscStatus::VISC_INVALID_ARGUMENT,
+        "unknown tissue preset 'kidney'; known: soft_tissue, liver, gallbladder",
+    );
+    // SAFETY: NULL pointers are refused.
+    unsafe {
+        null_error(viscera_tissue_preset(null(), &mut t), "name is NULL");
+        null_error(
+            viscera_tissue_preset(name.as_ptr(), null_mut()),
+            "out is NULL",
+        );
+    }
+}
+
+/// A solid and a hollow body of tissues through the C API step as the same scene
+/// built in Rust with the same `Tissue`s, bit for bit.
+#[test]
+fn tissue_bodies_match_viscera_bit_for_bit() {
+    let sphere = procedural::icosphere(Vec3::new(0.05, 0.01, 0.1), 0.01, 1);
+    let mut firm = Tissue {
+        elasticity: Elasticity::ShearBulk {
+            shear: 800.0,
+            bulk: 50_000.0,
+        },
+        prony: vec![
+            PronyTerm { g: 0.2, tau: 0.1 },
+            PronyTerm { g: 0.1, tau: 0.5 },
+            PronyTerm { g: 0.05, tau: 2.0 },
+        ],
+        toe_strain: 0.04,
+        mapping: SpringMapping::Lloyd,
+        ..Tissue::liver()
+    };
+    let wall = Tissue {
+        elasticity: Elasticity::Young {
+            young: 2e4,
+            poisson: 0.4,
+        },
+        ..Tissue::gallbladder()
+    };
+    for pass in 0..2 {
+        if pass == 1 {
+            firm = Tissue::liver();
+        }
+        let mut s = SceneBuilder::new();
+        let k = s.solid("beam", &beam_mesh(), &firm);
+        s.pin(k, &pinned());
+        s.hollow("sac", &sphere, &wall);
+        let (mut direct, _) = s.build().unwrap();
+
+        let b = B::new();
+        let c_firm = if pass == 1 {
+            tissue_preset("liver")
+        } else {
+            ViscTissue::from(&firm)
+        };
+        let mut body = u32::MAX;
+        ok(add_tissue_beam(&b, &c_firm, &mut body));
+        assert_eq!(body, 0);
+        let pins = pinned();
+        // SAFETY: 4 node indices.
+        ok(unsafe { viscera_builder_pin(b.0, body, pins.as_ptr(), 4) });
+        let name = CString::new("sac").unwrap();
+        let pos = flat(&sphere.positions);
+        let tris = sphere.triangles.as_flattened();
+        let c_wall = ViscTissue::from(&wall);
+        // SAFETY: the arrays hold the stated counts; the rest are live values.
+        ok(unsafe {
+            viscera_builder_add_hollow_tissue(
+                b.0,
+                name.as_ptr(),
+                pos.as_ptr(),
+                sphere.positions.len(),
+                tris.as_ptr(),
+                sphere.triangles.len(),
+                &c_wall,
+                &mut body,
+            )
+        });
+        assert_eq!(body, 1);
+        let w = b.build().unwrap();
+        assert_eq!(bits(w.view()), bits(direct.nodes().positions_flat()));
+        for _ in 0..3 {
+            w.step(10);
+            for _ in 0..10 {
+                direct.step();
+            }
+            assert_eq!(bits(w.view()), bits(direct.nodes().positions_flat()));
+        }
+        // Not a trivially equal state: the beam sagged.
+        let tip = node_index(NX, 1, 1) as usize;
+        assert!(w.view()[3 * tip + 2] < CELL - 1e-4, "pass {pass}");
+        // And a tissue body is not the per-spring liver.
+        let mut springs = direct_beam(&Material::liver());
+        for _ in 0..30 {
+            springs.step();
+        }
+        assert_ne!(
+            bits(&w.view()[..3 * beam_mesh().positions.len()]),
+            bits(springs.nodes().positions_flat())
+        );
+    }
+}
+
+#[test]
+fn bad_tissues_are_refused_when_added() {
+    let liver = tissue_preset("liver");
+    let b = B::new();
+    let mut body = u32::MAX;
+    let cases: [(ViscTissue, &str); 6] = [
+        (
+            ViscTissue {
+                elasticity: 9,
+                ..liver
+            },
+            "tissue.elasticity = 9 is not one of 0 (YOUNG), 1 (SHEAR_BULK), 2 (MOONEY_RIVLIN)",
+        ),
+        (
+            ViscTissue {
+                mapping: 2,
+                ..liver
+            },
+            "tissue.mapping = 2 is not one of",
+        ),
+        (
+            ViscTissue {
+                n_prony: 5,
+                ..liver
+            },
+            "tissue.n_prony = 5 is more than VISC_MAX_PRONY (4)",
+        ),
+        (
+            ViscTissue {
+                n_prony: 4,
+                prony_g: [0.3, 0.3, 0.3, 0.3],
+                prony_tau: [1.0; 4],
+                ..liver
+            },
+            "tissue.prony_g[3] = 1.2 sums to 1 or more",
+        ),
+        (
+            ViscTissue {
+                c01: -300.0,
+                ..liver
+            },
+            "tissue.c10 + c01 = -57.69",
+        ),
+        (
+            ViscTissue {
+                thickness: f32::NAN,
+                ..liver
+            },
+            "tissue.thickness = NaN must be finite and > 0",
+        ),
+    ];
+    for (t, message) in cases {
+        fails(
+            add_tissue_beam(&b, &t, &mut body),
+            ViscStatus::VISC_INVALID_ARGUMENT,
+            message,
+        );
+        assert_eq!(body, u32::MAX, "nothing written on failure");
+    }
+    // SAFETY: NULL pointers are refused before anything is read.
+    unsafe {
+        null_error(
+            viscera_builder_add_solid_tissue(
+                null_mut(),
+                null(),
+                null(),
+                0,
+                null(),
+                0,
+                &liver,
+                &mut body,
+            ),
+            "builder is NULL",
+        );
+        null_error(
+            viscera_builder_add_hollow_tissue(
+                null_mut(),
+                null(),
+                null(),
+                0,
+                null(),
+                0,
+                &liver,
+                &mut body,
+            ),
+            "builder is NULL",
+        );
+    }
+    null_error(add_tissue_beam(&b, null(), &mut body), "tissue is NULL");
+    null_error(add_tissue_beam(&b, &liver, null_mut()), "out_body is NULL");
+    // No body was added by any of the failed calls: the builder is still empty.
+    ok(add_tissue_beam(&b, &liver, &mut body));
+    assert_eq!(body, 0);
+    b.build().expect("the liver tissue beam builds");
 }
