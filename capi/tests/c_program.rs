@@ -12,7 +12,7 @@ use common::*;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use viscera::scenes::DefaultScene;
-use viscera::{Material, SceneBuilder};
+use viscera::{Material, SceneBuilder, Tissue};
 
 /// The static library of this crate: cargo writes it next to the test executable
 /// (`target/<profile>/deps/`), or uplifts it one level up for `cargo build`.
@@ -128,6 +128,8 @@ fn the_c_program_builds_steps_and_checks_errors() {
         "error: no drive is called 'probe' (the drives: none)".to_owned(),
         "scene_file: nodes=650 frames=120 played=60".to_owned(),
         format!("error: {bad_error}"),
+        "error: tissue.n_prony = 5 is more than VISC_MAX_PRONY (4)".to_owned(),
+        "error: tissue.prony_tau[1] = -1 must be finite and > 0".to_owned(),
         "drive.c: all checks passed".to_owned(),
     ] {
         assert!(
@@ -151,6 +153,22 @@ fn the_c_program_builds_steps_and_checks_errors() {
     }
     let tip = world.positions()[node_index(NX, 1, 1) as usize].z;
     let printed = floats(field(&stdout, "beam:", "tip_z="), 1)[0];
+    assert_eq!(
+        printed.to_bits(),
+        tip.to_bits(),
+        "C {printed} vs Rust {tip}"
+    );
+
+    // The same beam of the liver tissue, from Rust: the same bits.
+    let mut scene = SceneBuilder::new();
+    let b = scene.solid("beam", &mesh, &Tissue::liver());
+    scene.pin(b, &pinned());
+    let (mut world, _) = scene.build().unwrap();
+    for _ in 0..FRAMES {
+        world.step();
+    }
+    let tip = world.positions()[node_index(NX, 1, 1) as usize].z;
+    let printed = floats(field(&stdout, "tissue:", "tip_z="), 1)[0];
     assert_eq!(
         printed.to_bits(),
         tip.to_bits(),
@@ -205,6 +223,7 @@ fn the_header_compiles_as_cpp() {
          static_assert(sizeof(ViscMaterial) == 68, \"ViscMaterial\");\n\
          static_assert(sizeof(ViscSettings) == 40, \"ViscSettings\");\n\
          static_assert(sizeof(ViscPose) == 32, \"ViscPose\");\n\
+         static_assert(sizeof(ViscTissue) == 124, \"ViscTissue\");\n\
          int main() { ViscPose p; return viscera_pose_default(&p) == VISC_OK ? 0 : 1; }\n",
     )
     .unwrap();

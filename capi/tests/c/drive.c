@@ -14,6 +14,9 @@
  *    VISC_FILE_ERROR with a located message.
  * 4. Checks error handling: NULL pointers, an out-of-range tet index, a node that
  *    is not kinematic, a tool that does not exist.
+ * 5. Builds the same beam of the "liver" tissue preset (moduli in Pa, a Prony
+ *    series) with viscera_builder_add_solid_tissue, steps it 2 s, and checks that a
+ *    bad tissue is refused with a message naming the field.
  *
  * Prints one line per result; exits 0 when every check passed.
  */
@@ -323,6 +326,56 @@ static int errors(void) {
     return 0;
 }
 
+static int tissue_beam(void) {
+    float positions[3 * NODES];
+    uint32_t tets[4 * TETS];
+    make_beam(positions, tets);
+    ViscTissue liver;
+    CHECK(viscera_tissue_preset("liver", &liver));
+    EXPECT(liver.elasticity == VISC_ELASTICITY_MOONEY_RIVLIN && liver.n_prony == 2,
+           "the liver tissue: Mooney-Rivlin with two Prony terms");
+
+    /* A bad tissue: refused when added, the field named, no body added. */
+    ViscBuilder *b = NULL;
+    CHECK(viscera_builder_new(&b));
+    uint32_t body = 99;
+    ViscTissue bad = liver;
+    bad.n_prony = VISC_MAX_PRONY + 1;
+    EXPECT(viscera_builder_add_solid_tissue(b, "beam", positions, NODES, tets, TETS, &bad,
+                                            &body) == VISC_INVALID_ARGUMENT,
+           "too many Prony terms");
+    printf("error: %s\n", viscera_last_error_message());
+    bad = liver;
+    bad.prony_tau[1] = -1.0f;
+    EXPECT(viscera_builder_add_solid_tissue(b, "beam", positions, NODES, tets, TETS, &bad,
+                                            &body) == VISC_INVALID_ARGUMENT,
+           "a negative relaxation time");
+    printf("error: %s\n", viscera_last_error_message());
+    EXPECT(body == 99, "nothing written on failure");
+
+    CHECK(viscera_builder_add_solid_tissue(b, "beam", positions, NODES, tets, TETS, &liver,
+                                           &body));
+    EXPECT(body == 0, "the first body added is body 0");
+    uint32_t pinned[4] = {node_index(0, 0, 0), node_index(0, 1, 0), node_index(0, 0, 1),
+                          node_index(0, 1, 1)};
+    CHECK(viscera_builder_pin(b, body, pinned, 4));
+    ViscWorld *w = NULL;
+    CHECK(viscera_builder_build(b, &w));
+    viscera_builder_free(b);
+    CHECK(viscera_world_step_n(w, FRAMES));
+    uint32_t tip = 0;
+    CHECK(viscera_world_body_node(w, 0, node_index(NX, 1, 1), &tip));
+    float copy[3 * NODES];
+    CHECK(viscera_world_copy_positions(w, copy, 3 * NODES));
+    EXPECT(copy[3 * tip + 2] < positions[3 * tip + 2] - 1e-3f, "the tissue beam sagged");
+    uint64_t faults = 1;
+    CHECK(viscera_world_fault_count(w, &faults));
+    EXPECT(faults == 0, "no faults");
+    printf("tissue: tip_z=%.9g\n", copy[3 * tip + 2]);
+    viscera_world_free(w);
+    return 0;
+}
+
 int main(int argc, char **argv) {
     if (argc != 3) {
         fprintf(stderr, "usage: drive SCENE_FILE MALFORMED_SCENE_FILE\n");
@@ -337,6 +390,7 @@ int main(int argc, char **argv) {
     if (default_scene() != 0) return 1;
     if (scene_file(argv[1], argv[2]) != 0) return 1;
     if (errors() != 0) return 1;
+    if (tissue_beam() != 0) return 1;
     printf("drive.c: all checks passed\n");
     return 0;
 }
