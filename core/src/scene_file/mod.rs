@@ -1,4 +1,4 @@
-//! Scene files: a whole scene (settings, materials, bodies, pins, loads, planes,
+//! Scene files: a whole scene (settings, materials, tissues, bodies, pins, loads, planes,
 //! contacts, connective springs, tools with scripted paths, outputs) described in a
 //! versioned TOML file, and built into a [`World`](crate::World) by the
 //! [`SceneBuilder`](crate::SceneBuilder).
@@ -18,6 +18,11 @@
 //! [materials.soft]
 //! preset = "soft_tissue"           # a Material constructor ...
 //! k2 = 12.0                        # ... with field overrides (SI units)
+//!
+//! [tissues.firm]                   # or a Tissue (moduli in Pa), mapped onto each mesh
+//! preset = "liver"
+//! shear = 500.0
+//! bulk = 50000.0
 //!
 //! [[body]]
 //! name = "beam"
