@@ -289,11 +289,7 @@ fn tissue_field(field: &str, k: usize) -> String {
         return format!("prony_{f}[{k}]");
     }
     if let Some(f) = field.strip_prefix("strain_limit.") {
-        return format!(
-            "strain_{}",
-            f.strip_prefix("max_")
-                .map_or(f.to_owned(), |m| format!("max_{m}"))
-        );
+        return format!("strain_{f}");
     }
     field.to_owned()
 }
@@ -386,8 +382,11 @@ impl ViscTissue {
     }
 }
 
+/// A tissue preset's constructor.
+type TissuePreset = fn() -> Tissue;
+
 /// The names `viscera_tissue_preset` knows, with their tissues.
-const TISSUE_PRESETS: [(&str, fn() -> Tissue); 3] = [
+const TISSUE_PRESETS: [(&str, TissuePreset); 3] = [
     ("soft_tissue", Tissue::soft_tissue),
     ("liver", Tissue::liver),
     ("gallbladder", Tissue::gallbladder),
