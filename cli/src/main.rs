@@ -242,6 +242,15 @@ enum Command {
         /// the fit (0 skips the held-out check there).
         #[arg(long, default_value_t = 2000)]
         held_out_nodes: usize,
+        /// Fit physical constants instead of per-spring ones: the shear and bulk moduli
+        /// of a Tissue (factors on Tissue::liver()'s mu0 = 377.8 Pa, kappa = 37.78 kPa,
+        /// its elastic part mapped onto the mesh) to the same FEM loads and score, by
+        /// the same Nelder-Mead; prints the fitted mu, kappa, E and nu, then scores the
+        /// fitted tissue and the per-spring Material::liver_calibrated() on the
+        /// --held-out-nodes mesh. The preset Tissue::liver_calibrated() is the result of
+        /// the default run. No creep fit (the tissue keeps the seed's Prony series).
+        #[arg(long, conflicts_with = "held_out")]
+        tissue: bool,
     },
 }
 
@@ -372,8 +381,9 @@ fn main() -> ExitCode {
             verbose,
             held_out,
             held_out_nodes,
+            tissue,
         } => {
-            use viscera_lab::calibrate::{calibrate, CalibrationConfig};
+            use viscera_lab::calibrate::{calibrate, calibrate_tissue, CalibrationConfig};
             if held_out {
                 use viscera_lab::held_out::{held_out, Case};
                 return match held_out(&Case::standard(), verbose) {
@@ -400,6 +410,22 @@ fn main() -> ExitCode {
                 held_out_nodes,
                 ..CalibrationConfig::default()
             };
+            if tissue {
+                return match calibrate_tissue(&cfg) {
+                    Ok(t) => {
+                        if json {
+                            println!("{}", t.to_json());
+                        } else {
+                            print!("{}", t.table());
+                        }
+                        ExitCode::SUCCESS
+                    }
+                    Err(e) => {
+                        eprintln!("error: tissue calibration failed: {e}");
+                        ExitCode::FAILURE
+                    }
+                };
+            }
             match calibrate(&cfg) {
                 Ok(c) => {
                     if json {

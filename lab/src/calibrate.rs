@@ -99,7 +99,10 @@ use argmin::core::{CostFunction, Error as ArgminError, Executor};
 use argmin::solver::neldermead::NelderMead;
 use glam::Vec3;
 use serde_json::{json, Value};
-use viscera::{Material, NodeId, SceneBuilder, SolverSettings, SpringMode, StrainLimit};
+use viscera::{
+    BodyMaterial, Elasticity, Material, NodeId, SceneBuilder, SolverSettings, SpringMode,
+    StrainLimit, Tissue,
+};
 use viscera_fem::MooneyRivlin;
 
 use crate::liver_fem::{self, Config as LiverConfig, Setup, Variant};
@@ -391,11 +394,25 @@ struct Scored {
 
 impl Statics<'_> {
     fn score(&self, m: &Material) -> Result<Scored, String> {
+        self.score_runs(&|force| liver_fem::settle(self.setup, self.cfg, m, force))
+    }
+
+    /// [`Statics::score`] of a body material as given (a tissue mapped onto the mesh).
+    fn score_body(&self, m: &BodyMaterial) -> Result<Scored, String> {
+        self.score_runs(&|force| {
+            liver_fem::settle_body(self.setup, self.cfg, m.clone(), force, liver_fem::DOWN)
+        })
+    }
+
+    fn score_runs(
+        &self,
+        settle: &dyn Fn(f64) -> Result<liver_fem::Run, String>,
+    ) -> Result<Scored, String> {
         let mut per_load = Vec::with_capacity(self.loads.len());
         let mut total = 0.0;
         let mut settled = true;
         for (force, reference) in &self.loads {
-            let run = liver_fem::settle(self.setup, self.cfg, m, *force)?;
+            let run = settle(*force)?;
             let (q, mean, max) = if run.finite {
                 self.setup.measure(&run.positions, reference)
             } else {
@@ -1151,6 +1168,411 @@ impl Calibration {
                     .map_or(f64::NAN, |m| m.error)
             }));
         }
+        s
+    }
+}
+
+/// Mass-proportional damping rate (1/s) of the tissue runs of the physical-constants
+/// fit ([`calibrate_tissue`]): the resolution study's
+/// ([`crate::resolution::ResolutionConfig::mass_damping`]). The equilibrium does not
+/// depend on it.
+pub const TISSUE_MASS_DAMPING: f32 = 5.0;
+
+/// Names of the physical-constants fit's parameters, in `factors` order.
+pub const TISSUE_PARAMETERS: [&str; 2] = ["shear_modulus", "bulk_modulus"];
+
+/// `base` with its small-strain shear and bulk moduli times `factors`
+/// (`[f_μ, f_κ]`, missing ones 1) as [`Elasticity::ShearBulk`]; everything else
+/// (the Prony series, density, damping, toe strain, mapping) is `base`'s. Only the
+/// small-strain moduli enter the mapping, so `factors = [1, 1]` maps to the same
+/// springs and volumes as `base`.
+#[must_use]
+pub fn tissue_with_factors(base: &Tissue, factors: &[f64]) -> Tissue {
+    let f = |i: usize| factors.get(i).copied().unwrap_or(1.0);
+    Tissue {
+        elasticity: Elasticity::ShearBulk {
+            shear: (base.elasticity.shear_modulus() * f(0)) as f32,
+            bulk: (base.elasticity.bulk_modulus() * f(1)) as f32,
+        },
+        ..base.clone()
+    }
+}
+
+/// The elastic part of `tissue` that the physical-constants fit settles against the
+/// FEM: its Prony series removed (the FEM is elastic with the instantaneous
+/// constants, and the Prony branches relax to the long-time modulus at equilibrium)
+/// and a mass-proportional damping of [`TISSUE_MASS_DAMPING`], as in the resolution
+/// study.
+#[must_use]
+pub fn elastic_tissue(tissue: &Tissue) -> Tissue {
+    Tissue {
+        prony: Vec::new(),
+        mass_damping: TISSUE_MASS_DAMPING,
+        ..tissue.clone()
+    }
+}
+
+/// The physical-constants fit (`viscera calibrate --tissue`, see the
+/// [module docs](self)): a [`Tissue`]'s shear and bulk moduli fitted to the FEM, and
+/// the fitted tissue and the per-spring [`Material::liver_calibrated`] scored on a
+/// mesh of another resolution.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TissueFit {
+    /// Nodes, tets and surface nodes of the fit's mesh.
+    pub mesh: [usize; 3],
+    /// Mean edge length of the fit's mesh (m).
+    pub mean_edge_m: f64,
+    /// Largest dimension `L` (m).
+    pub largest_dimension_m: f64,
+    /// The loads.
+    pub loads: Vec<Load>,
+    /// Parameter names ([`TISSUE_PARAMETERS`]), in `factors` order.
+    pub parameters: Vec<&'static str>,
+    /// The fitted factors on [`Tissue::liver`]'s shear and bulk moduli.
+    pub factors: Vec<f64>,
+    /// The fitted tissue: [`Tissue::liver`] with the fitted moduli
+    /// ([`tissue_with_factors`]); its Prony series is kept (the fit ran its elastic
+    /// part, [`elastic_tissue`]).
+    pub tissue: Tissue,
+    /// Fitted small-strain shear modulus `μ` (Pa).
+    pub shear_modulus_pa: f64,
+    /// Fitted bulk modulus `κ` (Pa).
+    pub bulk_modulus_pa: f64,
+    /// Fitted Young's modulus `E = 9κμ / (3κ + μ)` (Pa).
+    pub young_modulus_pa: f64,
+    /// Fitted Poisson's ratio `ν = (3κ − 2μ) / (2 (3κ + μ))`.
+    pub poisson_ratio: f64,
+    /// `E` (mean surface distance over `L`, averaged over the loads) of the fit.
+    pub error: f64,
+    /// `E` of the starting point ([`Tissue::liver`]'s moduli).
+    pub start_error: f64,
+    /// Per load: `Q` (m), mean and largest surface distance over `L`.
+    pub per_load: Vec<[f64; 3]>,
+    /// Objective evaluations (each one settling run per load).
+    pub evaluations: usize,
+    /// Whether every run of the fitted point settled.
+    pub settled: bool,
+    /// `E` of the per-spring [`Material::liver_calibrated`] on the same loads.
+    pub spring_error: f64,
+    /// Its per-load measures, as `per_load`.
+    pub spring_per_load: Vec<[f64; 3]>,
+    /// The held-out mesh ([`CalibrationConfig::held_out_nodes`], a 10 % downward
+    /// load, [`crate::held_out::Case::held_out`]'s resolution case) with the models
+    /// `tissue` (fitted), `liver` ([`Tissue::liver`], elastic), `method`
+    /// ([`Material::liver_calibrated`]) and `method/edge` (it rescaled to the mesh's
+    /// edge, [`crate::held_out::edge_scaled`]); `None` if skipped.
+    pub held_out: Option<crate::held_out::CaseResult>,
+    /// Wall time (s).
+    pub seconds: f64,
+}
+
+/// The physical-constants fit's measures of `tissue` (its elastic part,
+/// [`elastic_tissue`], mapped onto the mesh) against the FEM under each load of
+/// `cfg`: per load `[Q (m), mean surface distance / L, largest / L]`, and whether
+/// every run settled.
+///
+/// # Errors
+/// A description of what failed: the configuration, the tissue, an FEM solve, or a
+/// scene.
+pub fn tissue_static_errors(
+    cfg: &CalibrationConfig,
+    tissue: &Tissue,
+) -> Result<(Vec<[f64; 3]>, bool), String> {
+    let t = elastic_tissue(tissue);
+    t.check()
+        .map_err(|(f, v, r)| format!("tissue: {f} = {v} {r}"))?;
+    let settle = LiverConfig {
+        nodes: cfg.nodes,
+        verbose: false,
+        ..cfg.settle.clone()
+    };
+    let setup = Setup::new(&settle)?;
+    let mut loads = Vec::new();
+    for &a in &cfg.loads {
+        let c = LiverConfig {
+            target_displacement: a,
+            force: None,
+            ..settle.clone()
+        };
+        let (force, shape, _) = liver_fem::fem_reference(&setup, &c)?;
+        loads.push((force, shape));
+    }
+    let statics = Statics {
+        setup: &setup,
+        cfg: &settle,
+        loads,
+    };
+    let s = statics.score_body(&BodyMaterial::Tissue(t))?;
+    Ok((s.per_load, s.settled))
+}
+
+/// Runs the physical-constants fit (see the [module docs](self)): Nelder–Mead over
+/// `ln f_μ`, `ln f_κ` from [`Tissue::liver`]'s moduli, on `cfg`'s mesh, loads,
+/// settling and iterations, then the held-out mesh of `cfg.held_out_nodes` nodes.
+///
+/// # Errors
+/// A description of what failed: the configuration, an FEM solve, or a scene.
+pub fn calibrate_tissue(cfg: &CalibrationConfig) -> Result<TissueFit, String> {
+    let start = Instant::now();
+    if cfg.loads.is_empty()
+        || cfg
+            .loads
+            .iter()
+            .any(|a| !(a.is_finite() && *a > 0.0 && *a < 0.5))
+    {
+        return Err("loads must be fractions in (0, 0.5)".into());
+    }
+    let settle = LiverConfig {
+        nodes: cfg.nodes,
+        verbose: false,
+        ..cfg.settle.clone()
+    };
+    let setup = Setup::new(&settle)?;
+    let mut loads = Vec::new();
+    let mut shapes = Vec::new();
+    for &a in &cfg.loads {
+        let c = LiverConfig {
+            target_displacement: a,
+            force: None,
+            ..settle.clone()
+        };
+        let (force, shape, fem) = liver_fem::fem_reference(&setup, &c)?;
+        if cfg.verbose {
+            eprintln!(
+                "FEM at {:.0} %: F = {force:.5} N, u_max {:.2} mm ({}; {:.1} s)",
+                100.0 * a,
+                1e3 * fem.max_displacement_m,
+                fem.material,
+                fem.seconds
+            );
+        }
+        loads.push(Load {
+            fraction: a,
+            force_n: force,
+            fem_max_displacement_m: fem.max_displacement_m,
+        });
+        shapes.push((force, shape));
+    }
+    let statics = Statics {
+        setup: &setup,
+        cfg: &settle,
+        loads: shapes,
+    };
+    let base = Tissue::liver();
+    let f = |x: &[f64]| -> Result<f64, String> {
+        let factors: Vec<f64> = x.iter().map(|v| v.exp()).collect();
+        let t = elastic_tissue(&tissue_with_factors(&base, &factors));
+        // Outside what springs and volumes can carry (κ < 5μ/3): scored as a model
+        // that moved the whole organ, like a run that blew up.
+        if t.check().is_err() {
+            return Ok(1.0);
+        }
+        let s = statics.score_body(&BodyMaterial::Tissue(t))?;
+        if cfg.verbose {
+            eprintln!("  tissue {factors:?}: E = {:.5}", s.error);
+        }
+        Ok(s.error)
+    };
+    let x0 = vec![0.0; TISSUE_PARAMETERS.len()];
+    let start_error = f(&x0)?;
+    let (x, _, evaluations) = nelder_mead(&f, &x0, std::f64::consts::LN_2, cfg.max_iterations)?;
+    let factors: Vec<f64> = x.iter().map(|v| v.exp()).collect();
+    let tissue = tissue_with_factors(&base, &factors);
+    let s = statics.score_body(&BodyMaterial::Tissue(elastic_tissue(&tissue)))?;
+    let spring = statics.score(&Material::liver_calibrated())?;
+    let held_out = if cfg.held_out_nodes > 0 {
+        let case = crate::held_out::Case::held_out(cfg.nodes, cfg.held_out_nodes)
+            .into_iter()
+            .rfind(|c| c.nodes == cfg.held_out_nodes)
+            .ok_or("no held-out resolution case")?;
+        let fit_edge = setup.mean_edge;
+        let fitted = elastic_tissue(&tissue);
+        let liver = elastic_tissue(&Tissue::liver());
+        Some(crate::held_out::score_case_with(
+            &case,
+            cfg.verbose,
+            &|case_setup, case_settle| {
+                let spring = |m: Material| {
+                    BodyMaterial::Springs(Material {
+                        b0: case_settle.node_damping,
+                        b1: case_settle.spring_damping,
+                        ..m
+                    })
+                };
+                let calibrated = Material::liver_calibrated();
+                vec![
+                    ("tissue", BodyMaterial::Tissue(fitted.clone())),
+                    ("liver", BodyMaterial::Tissue(liver.clone())),
+                    ("method", spring(calibrated)),
+                    (
+                        crate::held_out::EDGE_SCALED,
+                        spring(crate::held_out::edge_scaled(
+                            &calibrated,
+                            case_setup.mean_edge / fit_edge,
+                        )),
+                    ),
+                ]
+            },
+        )?)
+    } else {
+        None
+    };
+    let e = &tissue.elasticity;
+    Ok(TissueFit {
+        mesh: [
+            setup.mesh.positions.len(),
+            setup.mesh.tets.len(),
+            setup.surface.len(),
+        ],
+        mean_edge_m: setup.mean_edge,
+        largest_dimension_m: setup.largest,
+        loads,
+        parameters: TISSUE_PARAMETERS.to_vec(),
+        shear_modulus_pa: e.shear_modulus(),
+        bulk_modulus_pa: e.bulk_modulus(),
+        young_modulus_pa: e.young_modulus(),
+        poisson_ratio: e.poisson_ratio(),
+        factors,
+        tissue,
+        error: s.error,
+        start_error,
+        per_load: s.per_load,
+        evaluations: evaluations + 2,
+        settled: s.settled,
+        spring_error: spring.error,
+        spring_per_load: spring.per_load,
+        held_out,
+        seconds: start.elapsed().as_secs_f64(),
+    })
+}
+
+impl TissueFit {
+    /// Everything as one JSON object.
+    #[must_use]
+    pub fn to_json(&self) -> Value {
+        let per_load = |v: &[[f64; 3]]| {
+            v.iter()
+                .map(|p| json!({"q_m": p[0], "mean_rel": p[1], "max_rel": p[2]}))
+                .collect::<Vec<_>>()
+        };
+        let base = Tissue::liver().elasticity;
+        json!({
+            "mesh": {"nodes": self.mesh[0], "tets": self.mesh[1], "surface_nodes": self.mesh[2],
+                     "mean_edge_m": self.mean_edge_m, "largest_dimension_m": self.largest_dimension_m},
+            "loads": self.loads.iter().map(|l| json!({
+                "fraction": l.fraction, "force_n": l.force_n,
+                "fem_max_displacement_m": l.fem_max_displacement_m})).collect::<Vec<_>>(),
+            "parameters": self.parameters,
+            "factors": self.factors,
+            "base": {"shear_modulus_pa": base.shear_modulus(), "bulk_modulus_pa": base.bulk_modulus(),
+                     "young_modulus_pa": base.young_modulus(), "poisson_ratio": base.poisson_ratio()},
+            "fitted": {"shear_modulus_pa": self.shear_modulus_pa, "bulk_modulus_pa": self.bulk_modulus_pa,
+                       "young_modulus_pa": self.young_modulus_pa, "poisson_ratio": self.poisson_ratio},
+            "error": self.error,
+            "start_error": self.start_error,
+            "per_load": per_load(&self.per_load),
+            "evaluations": self.evaluations,
+            "settled": self.settled,
+            "liver_calibrated_error": self.spring_error,
+            "liver_calibrated_per_load": per_load(&self.spring_per_load),
+            "held_out": self.held_out.as_ref().map(crate::held_out::CaseResult::to_json),
+            "seconds": self.seconds,
+        })
+    }
+
+    /// A readable report.
+    #[must_use]
+    pub fn table(&self) -> String {
+        use std::fmt::Write;
+        let mut s = String::new();
+        let _ = writeln!(
+            s,
+            "physical-constants fit on the procedural liver: {} nodes, {} tets, {} surface nodes, mean edge {:.2} mm, L = {:.3} m",
+            self.mesh[0], self.mesh[1], self.mesh[2], 1e3 * self.mean_edge_m, self.largest_dimension_m
+        );
+        for l in &self.loads {
+            let _ = writeln!(
+                s,
+                "  load {:>4.1} % of L: F = {:.5} N, FEM u_max {:.2} mm",
+                100.0 * l.fraction,
+                l.force_n,
+                1e3 * l.fem_max_displacement_m
+            );
+        }
+        let b = Tissue::liver().elasticity;
+        let _ = writeln!(
+            s,
+            "\nstart, Tissue::liver(): mu = {:.2} Pa, kappa = {:.1} Pa, E = {:.2} Pa, nu = {:.4}",
+            b.shear_modulus(),
+            b.bulk_modulus(),
+            b.young_modulus(),
+            b.poisson_ratio()
+        );
+        let _ = writeln!(
+            s,
+            "fitted tissue:         mu = {:.2} Pa, kappa = {:.1} Pa, E = {:.2} Pa, nu = {:.4} (factors mu x{:.4}, kappa x{:.4})",
+            self.shear_modulus_pa,
+            self.bulk_modulus_pa,
+            self.young_modulus_pa,
+            self.poisson_ratio,
+            self.factors.first().copied().unwrap_or(f64::NAN),
+            self.factors.get(1).copied().unwrap_or(f64::NAN)
+        );
+        let _ = writeln!(
+            s,
+            "\nstatic fit (E = mean surface distance to the FEM over L, averaged over the loads):"
+        );
+        let _ = writeln!(
+            s,
+            "  tissue E {:.3} % (start {:.3} %), {} evaluations, settled {}",
+            100.0 * self.error,
+            100.0 * self.start_error,
+            self.evaluations,
+            if self.settled { "yes" } else { "no" }
+        );
+        for (what, e, per) in [
+            ("tissue", self.error, &self.per_load),
+            (
+                "Material::liver_calibrated",
+                self.spring_error,
+                &self.spring_per_load,
+            ),
+        ] {
+            let _ = writeln!(s, "  {what}: E {:.3} %", 100.0 * e);
+            for (l, p) in self.loads.iter().zip(per) {
+                let _ = writeln!(
+                    s,
+                    "         at {:>4.1} %: Q {:.4} m, mean {:.3} %, max {:.3} % of L",
+                    100.0 * l.fraction,
+                    p[0],
+                    100.0 * p[1],
+                    100.0 * p[2]
+                );
+            }
+        }
+        if let Some(c) = &self.held_out {
+            let _ = writeln!(
+                s,
+                "\nheld-out resolution: {} nodes (mean edge {:.2} mm), FEM u_max {:.2} mm = {:.2} % of L at F = {:.5} N",
+                c.mesh[0],
+                1e3 * c.mean_edge_m,
+                1e3 * c.fem_max_displacement_m,
+                100.0 * c.fem_max_displacement_m / c.largest_dimension_m,
+                c.force_n
+            );
+            for sc in &c.scores {
+                let _ = writeln!(
+                    s,
+                    "  {:<12} E {:.3} %, max {:.3} % of L, u_max / FEM's {:.3}{}",
+                    sc.model,
+                    100.0 * sc.mean_rel,
+                    100.0 * sc.max_rel,
+                    sc.displacement_ratio,
+                    if sc.settled { "" } else { ", not settled" }
+                );
+            }
+        }
+        let _ = writeln!(s, "({:.0} s in all)", self.seconds);
         s
     }
 }

@@ -35,7 +35,7 @@
 use std::time::Instant;
 
 use serde_json::{json, Value};
-use viscera::Material;
+use viscera::{BodyMaterial, Material};
 use viscera_fem::MooneyRivlin;
 
 use crate::calibrate::{apply_factors, CalibrationConfig};
@@ -347,6 +347,46 @@ pub fn score_case(
     fit_edge_m: Option<f64>,
     verbose: bool,
 ) -> Result<CaseResult, String> {
+    score_case_with(case, verbose, &|setup, settle| {
+        let mut models = models.to_vec();
+        if let Some(l_fit) = fit_edge_m {
+            let r = setup.mean_edge / l_fit;
+            if (r - 1.0).abs() > 0.01 {
+                if let Some((_, m)) = models.iter().find(|(n, _)| *n == "method") {
+                    let scaled = edge_scaled(m, r);
+                    models.push((EDGE_SCALED, scaled));
+                }
+            }
+        }
+        // The settling's damping, as `liver_fem::settle_along` sets it.
+        models
+            .into_iter()
+            .map(|(n, m)| {
+                (
+                    n,
+                    BodyMaterial::Springs(Material {
+                        b0: settle.node_damping,
+                        b1: settle.spring_damping,
+                        ..m
+                    }),
+                )
+            })
+            .collect()
+    })
+}
+
+/// [`score_case`] of body materials made per case mesh: `models(setup, settle)` gives
+/// the named materials to settle on the case's mesh, as they are (a [`Material`]'s
+/// damping is not replaced by the settling's here; a [`viscera::Tissue`] is mapped
+/// onto the mesh by the builder).
+///
+/// # Errors
+/// A description of what failed: the case, an FEM solve or a scene.
+pub fn score_case_with(
+    case: &Case,
+    verbose: bool,
+    models: &dyn Fn(&Setup, &LiverConfig) -> Vec<(&'static str, BodyMaterial)>,
+) -> Result<CaseResult, String> {
     let t = Instant::now();
     let case = Case::new(
         &case.name,
@@ -391,19 +431,10 @@ pub fn score_case(
         }
     }
     let rest_mean_rel = setup.measure(&rest, &shape).1 / l;
-    let mut models = models.to_vec();
-    if let Some(l_fit) = fit_edge_m {
-        let r = setup.mean_edge / l_fit;
-        if (r - 1.0).abs() > 0.01 {
-            if let Some((_, m)) = models.iter().find(|(n, _)| *n == "method") {
-                let scaled = edge_scaled(m, r);
-                models.push((EDGE_SCALED, scaled));
-            }
-        }
-    }
+    let models = models(&setup, &settle);
     let mut scores = Vec::with_capacity(models.len());
     for (name, m) in &models {
-        let run = liver_fem::settle_along(&setup, &settle, m, force, case.direction)
+        let run = liver_fem::settle_body(&setup, &settle, m.clone(), force, case.direction)
             .map_err(|e| format!("case {}, model {name}: {e}", case.name))?;
         let (q, mean, max) = if run.finite {
             setup.measure(&run.positions, &shape)
