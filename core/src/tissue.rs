@@ -316,6 +316,38 @@ impl Tissue {
         }
     }
 
+    /// The liver with physical constants fitted to the finite-element reference
+    /// (`viscera calibrate --tissue`, docs/tissue.md, "Physical constants fitted"):
+    /// [`Tissue::liver`] with its small-strain moduli replaced by
+    /// `μ = 828.67 Pa`, `κ = 10 196 Pa` (`E = 2.42 kPa`, `ν = 0.460`; factors 2.19 and
+    /// 0.270 on the seed's `μ0 = 377.8 Pa`, `κ = 37.78 kPa`), fitted so that the
+    /// elastic part (its Prony series removed) mapped onto the procedural liver of 663
+    /// nodes (mean edge 16 mm) settles onto the Mooney–Rivlin FEM solution of the same
+    /// mesh under three loads (largest FEM displacements 5, 10 and 15 % of the organ's
+    /// 0.201 m), in [`crate::SpringMode::Constraint`] at 8 substeps × 4 sweeps.
+    ///
+    /// Fit error: the settled surface is on average 0.306 % of the organ's size from
+    /// the FEM's (0.16, 0.31 and 0.44 % at the three loads; [`Tissue::liver`]: 1.26 %;
+    /// the per-spring [`Material::liver_calibrated`]: 0.665 %). Held out, on the
+    /// 1968-node mesh (mean edge 10.7 mm) under a 10 % load: 0.368 % (largest
+    /// displacement 0.86 of the FEM's), against 0.595 % for
+    /// [`Material::liver_calibrated`] (1.16 of the FEM's) and 0.927 % for
+    /// [`Tissue::liver`]. The FEM itself is not converged on these meshes (its linear
+    /// tets lock at `κ = 100 μ0`), so the fitted moduli are the ones that match *that*
+    /// reference at this resolution, not measured tissue constants: the low `κ` takes
+    /// up the locking. The Prony series, density and damping are [`Tissue::liver`]'s
+    /// (the elastic constants are the instantaneous ones).
+    #[must_use]
+    pub fn liver_calibrated() -> Self {
+        Self {
+            elasticity: Elasticity::ShearBulk {
+                shear: 828.67,
+                bulk: 10_196.0,
+            },
+            ..Self::liver()
+        }
+    }
+
     /// A gallbladder wall, a membrane: Young's modulus 1 MPa at small strain,
     /// Poisson's ratio 0.45, wall 1.5 mm, density 1050 kg/m³, the liver's Prony
     /// series. Uniaxial tests of human gallbladder wall report moduli of the order of
@@ -903,6 +935,7 @@ mod tests {
     fn check_names_the_field() {
         let bad = |t: Tissue| t.check().unwrap_err().0;
         assert!(Tissue::liver().check().is_ok());
+        assert!(Tissue::liver_calibrated().check().is_ok());
         assert!(Tissue::gallbladder().check().is_ok());
         assert!(Tissue::soft_tissue().check().is_ok());
         let young = |young, poisson| Tissue {

@@ -7,7 +7,9 @@
 //! settled shapes match the Mooney–Rivlin FEM solution of the same mesh under several
 //! loads, and the time-dependent parameters so that its creep curve matches the
 //! Prony series'. `viscera calibrate` runs it; the fitted values are shipped as
-//! [`viscera::Material::liver_calibrated`].
+//! [`viscera::Material::liver_calibrated`]. `viscera calibrate --tissue` fits physical
+//! constants instead (a tissue's shear and bulk moduli, mapped onto each mesh), and
+//! checks them on another resolution (see below).
 //!
 //! # Static fit
 //!
@@ -49,6 +51,47 @@
 //! After the fit, the fitted materials are scored on loads and a mesh outside it
 //! ([`crate::held_out`]: a 12 and a 20 % load, a sideways and an oblique load, a mesh
 //! of [`CalibrationConfig::held_out_nodes`] nodes), reported beside the fit error.
+//!
+//! # Physical-constants fit (`viscera calibrate --tissue`)
+//!
+//! The static fit's springs are per-edge constants: fitted on one mesh, they are a
+//! different organ on another. [`calibrate_tissue`] fits the constants of a
+//! [`viscera::Tissue`] instead, which the builder maps onto each mesh
+//! (`viscera::tissue`): the springs carry the shear modulus,
+//! `k_e = Σ_{t∋e} (5/2) μ V_t / l_e²`, and the tet volumes the rest of the bulk,
+//! `κ_v = κ − 5μ/3` per tet. The parameters are the factors on
+//! [`viscera::Tissue::liver`]'s small-strain moduli (`μ0 = 2 (c10 + c01) = 377.8 Pa`,
+//! `κ = 100 μ0 = 37.78 kPa`, the FEM's own):
+//!
+//! ```text
+//! θ = (f_μ, f_κ),   μ = f_μ μ0,   κ = f_κ κ0   (Elasticity::ShearBulk, tissue_with_factors)
+//! ```
+//!
+//! on the same mesh, loads, FEM shapes, score `E(θ)` and Nelder–Mead over `ln θ` (from
+//! `θ = (1, 1)`, simplex steps `ln 2`, [`CalibrationConfig::max_iterations`]) as the
+//! static fit, in the same [`viscera::SpringMode::Constraint`] at 8 substeps × 4 sweeps
+//! (the tissue's linear springs need nothing else). The runs settle the tissue's
+//! elastic part ([`elastic_tissue`]): the FEM is elastic with the instantaneous
+//! constants, and with its Prony series a tissue settles at the long-time modulus
+//! `(1 − Σ g) μ`; the node damping is mass-proportional, [`TISSUE_MASS_DAMPING`], as
+//! in the resolution study. A point with `κ < 5μ/3` (Poisson's ratio below 1/4, which
+//! springs and volumes cannot carry) scores 1. The tissue has no toe strain
+//! ([`viscera::Tissue::liver`]'s is 0, so a factor on it has no base), and the
+//! Mooney–Rivlin's higher constants are not mapped: the fit has two parameters. The
+//! fitted moduli are reported with `E = 9κμ / (3κ + μ)` and
+//! `ν = (3κ − 2μ) / (2 (3κ + μ))`.
+//!
+//! Then the fitted tissue is scored on a mesh of another resolution, the held-out
+//! check's ([`crate::held_out`], case `resolution N`: [`CalibrationConfig::held_out_nodes`]
+//! nodes, a downward load whose FEM largest displacement is 10 % of `L`), beside
+//! [`viscera::Tissue::liver`] unfitted, the per-spring
+//! [`viscera::Material::liver_calibrated`], and the latter with its springs rescaled
+//! to the mesh's edge ([`crate::held_out::edge_scaled`]). `Material::liver_calibrated`
+//! is also rescored on the fit's own loads. The FEM reference itself changes with the
+//! resolution (linear tets lock at `κ = 100 μ0`, `docs/tissue.md`), so no material of
+//! fixed physical constants can match it at every resolution; the held-out error
+//! measures how far the fit carries. There is no creep fit here: the tissue keeps the
+//! seed's Prony series as it is (`viscera::tissue`, "Viscoelasticity").
 //!
 //! # Creep fit
 //!
