@@ -248,7 +248,8 @@ enum Command {
         /// the same Nelder-Mead; prints the fitted mu, kappa, E and nu, then scores the
         /// fitted tissue and the per-spring Material::liver_calibrated() on the
         /// --held-out-nodes mesh. The preset Tissue::liver_calibrated() is the result of
-        /// the default run. No creep fit (the tissue keeps the seed's Prony series).
+        /// the default run (about seven minutes on 2 cores). No creep fit (the tissue
+        /// keeps the seed's Prony series).
         #[arg(long, conflicts_with = "held_out")]
         tissue: bool,
     },

@@ -375,6 +375,10 @@ pub fn score_case(
     })
 }
 
+/// What [`score_case_with`] settles on a case: given the case's mesh and settling
+/// settings, the named body materials.
+pub type CaseModels<'a> = dyn Fn(&Setup, &LiverConfig) -> Vec<(&'static str, BodyMaterial)> + 'a;
+
 /// [`score_case`] of body materials made per case mesh: `models(setup, settle)` gives
 /// the named materials to settle on the case's mesh, as they are (a [`Material`]'s
 /// damping is not replaced by the settling's here; a [`viscera::Tissue`] is mapped
@@ -385,7 +389,7 @@ pub fn score_case(
 pub fn score_case_with(
     case: &Case,
     verbose: bool,
-    models: &dyn Fn(&Setup, &LiverConfig) -> Vec<(&'static str, BodyMaterial)>,
+    models: &CaseModels<'_>,
 ) -> Result<CaseResult, String> {
     let t = Instant::now();
     let case = Case::new(

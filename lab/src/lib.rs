@@ -8,7 +8,7 @@
 //!   (Mooney–Rivlin) reference, the set-up the calibration and the bench crate's sweep
 //!   are built on;
 //! - [`calibrate`]: each model's parameters fitted to that reference
-//!   (`docs/calibration.md`);
+//!   (`docs/calibration.md`), or a tissue's physical constants (`docs/tissue.md`);
 //! - [`held_out`]: the fit scored on loads and a mesh outside it;
 //! - [`resolution`]: the liver at several mesh sizes, FEM against a [`viscera::Tissue`]
 //!   and a per-spring material;
