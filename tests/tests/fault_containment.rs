@@ -151,3 +151,65 @@ fn the_speed_bound_comes_from_the_scene_and_can_be_set() {
     w.step();
     assert!(w.faults().is_empty());
 }
+
+/// A body blown up from inside: every node of a hollow gallbladder and of a solid
+/// box pushed away from the body's centre by `force` (N).
+fn blown_up(hollow: bool, force: f32) -> World {
+    use viscera::geometry::procedural::gallbladder;
+    let mut scene = SceneBuilder::new();
+    let positions = if hollow {
+        let mesh = gallbladder(Vec3::ZERO, 200);
+        scene.hollow("gallbladder", &mesh, &Material::gallbladder());
+        mesh.positions
+    } else {
+        let mesh = box_tets(Vec3::ZERO, Vec3::splat(0.04), [4, 4, 4]);
+        scene.solid("box", &mesh, &Material::soft_tissue());
+        mesh.positions
+    };
+    scene.settings(SolverSettings {
+        gravity: Vec3::ZERO,
+        ..SolverSettings::default()
+    });
+    let (mut world, _) = scene.build().expect("valid scene");
+    let centre = positions.iter().copied().sum::<Vec3>() / positions.len() as f32;
+    for (i, p) in positions.iter().enumerate() {
+        let out = (*p - centre).normalize_or_zero();
+        world
+            .set_external_force(NodeId(i as u32), out * force)
+            .expect("finite force");
+    }
+    world
+}
+
+/// A body whose volume runs away, slower than the speed bound, is reported as a
+/// volume runaway (and restored) once its volume leaves half to one and a half
+/// times its target: a hollow organ (its enclosed volume) and a solid (its tets').
+#[test]
+fn a_volume_that_runs_away_is_reported() {
+    for (hollow, force) in [(true, 20.0_f32), (false, 20.0)] {
+        let mut w = blown_up(hollow, force);
+        let mut first = None;
+        let mut largest = 0.0_f64;
+        for frame in 1..=300u64 {
+            w.step();
+            let r = w.volume_ratio(0);
+            largest = largest.max(r);
+            if let Some(f) = w.faults().first() {
+                println!("hollow {hollow}: {f}");
+                first = Some((frame, f.kind));
+                break;
+            }
+        }
+        let (frame, kind) = first.unwrap_or_else(|| {
+            panic!("hollow {hollow}: no fault in 300 frames (largest volume ratio {largest})")
+        });
+        assert!(
+            matches!(kind, viscera::FaultKind::VolumeRunaway { ratio, .. } if ratio > 1.5),
+            "hollow {hollow}: frame {frame}: {kind:?}"
+        );
+        assert!(
+            largest <= 1.5 + 1e-6,
+            "restored before the caller saw more: {largest}"
+        );
+    }
+}

@@ -37,6 +37,18 @@
 //! which is what lets a simulator recover (remove the load, slow the tool) rather
 //! than crash.
 //!
+//! # Volumes that run away
+//! A body can go wrong without speed or energy showing it: a hollow organ crumpled
+//! or blown up by contacts the solve does not resolve keeps its nodes slow and its
+//! energy fed by the tool. So the check also takes each closed surface's enclosed
+//! volume over its target (pressure times rest volume) and the island's summed tet
+//! volume over its rest volume; a ratio outside `1 ± VOLUME_BAND` (half to one and a
+//! half) that is farther from 1 than at the frame's start fails the island
+//! ([`FaultKind::VolumeRunaway`]). A body that starts outside the band (an inverted
+//! one, say) is not held there as long as each frame brings it closer. The sums are
+//! one pass over the triangles and the tets, taken again at the frame's start
+//! positions only for a ratio outside the band.
+//!
 //! Contacts couple islands; an island that exploded can have pushed a neighbour's
 //! nodes within the same frame, and the neighbour then fails the check too and is
 //! restored with it.
@@ -106,6 +118,13 @@ pub const ENERGY_GROWTH: f32 = 10.0;
 /// energy check: its energy at this speed is added to the allowance.
 pub const ENERGY_FLOOR_SPEED: f32 = 1e-3;
 
+/// How far (as a share of the target) a closed surface's volume or an island's
+/// summed tet volume may move before a move farther away counts as a runaway (see
+/// [`FaultKind::VolumeRunaway`]). Tissue is nearly incompressible: no load a
+/// simulator applies halves or doubles an organ's volume, while a crumpled or
+/// ballooning body passes either within a few frames.
+pub const VOLUME_BAND: f32 = 0.5;
+
 /// What the check saw.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum FaultKind {
@@ -119,6 +138,16 @@ pub enum FaultKind {
         speed: f32,
         /// The bound it passed (m/s).
         bound: f32,
+    },
+    /// A volume run away: the enclosed volume of a closed surface, or the summed
+    /// volume of the island's tets, outside [`VOLUME_BAND`] of its target and farther
+    /// from it than at the frame's start.
+    VolumeRunaway {
+        /// The volume over its target (the surface's pressure times its rest
+        /// volume, or the tets' rest volume).
+        ratio: f32,
+        /// The ratio at the frame's start.
+        before: f32,
     },
     /// Energy gained with nothing doing work on the island (J): what it gained since
     /// its quiet stretch began and what it was allowed.
@@ -152,6 +181,12 @@ impl std::fmt::Display for Fault {
             FaultKind::Runaway { speed, bound } => {
                 format!("a speed of {speed:.3e} m/s, above the bound of {bound:.3e} m/s")
             }
+            FaultKind::VolumeRunaway { ratio, before } => format!(
+                "a volume at {ratio:.3} times its target (from {before:.3} at the frame's start; \
+                 allowed {:.2} to {:.2}, or any change toward 1)",
+                1.0 - VOLUME_BAND,
+                1.0 + VOLUME_BAND
+            ),
             FaultKind::EnergyGrowth { gained, allowed } => format!(
                 "gained {gained:.3e} J with nothing doing work on it, above the allowance of {allowed:.3e} J,"
             ),
@@ -267,6 +302,9 @@ impl System {
                     seen = Some((fastest, *kind));
                 }
             }
+            if seen.is_none() {
+                seen = self.volume_runaway(k, &s.positions);
+            }
             let Some((node, kind)) = seen else {
                 continue;
             };
@@ -280,6 +318,70 @@ impl System {
             });
         }
         restored
+    }
+
+    /// Island `k`'s volumes (each closed surface, and its tets summed) against
+    /// [`VOLUME_BAND`], now and at `start` (the frame's start positions): the first
+    /// node of a volume outside the band and moving away from its target.
+    fn volume_runaway(&self, k: usize, start: &[Vec3]) -> Option<(usize, FaultKind)> {
+        let isl = &self.islands[k];
+        let range = isl.nodes();
+        let (now, then) = (&self.nodes.positions[range.clone()], &start[range.clone()]);
+        let band = f64::from(VOLUME_BAND);
+        let away = |r: f64, r0: f64| (r - 1.0).abs() > band && (r - 1.0).abs() > (r0 - 1.0).abs();
+        let sv = &isl.surface_volumes;
+        for c in 0..sv.len() {
+            let target = f64::from(sv.pressures[c]) * f64::from(sv.rest_6v[c]);
+            if target <= 0.0 {
+                continue;
+            }
+            let r = sv.sum_6v(c, now) / target;
+            if (r - 1.0).abs() <= band {
+                continue;
+            }
+            let r0 = sv.sum_6v(c, then) / target;
+            if away(r, r0) {
+                let node = sv.nodes[sv.node_ranges[c].start] as usize;
+                return Some((
+                    range.start + node,
+                    FaultKind::VolumeRunaway {
+                        ratio: r as f32,
+                        before: r0 as f32,
+                    },
+                ));
+            }
+        }
+        let tv = &isl.tet_volumes;
+        if tv.is_empty() {
+            return None;
+        }
+        let rest: f64 = tv.rest_6v.iter().map(|&v| f64::from(v)).sum();
+        if rest <= 0.0 {
+            return None;
+        }
+        let total = |x: &[Vec3]| -> f64 {
+            tv.tets
+                .iter()
+                .map(|t| {
+                    let [a, b, c, d] = t.map(|q| x[q as usize].as_dvec3());
+                    (b - a).cross(c - a).dot(d - a)
+                })
+                .sum::<f64>()
+        };
+        let r = total(now) / rest;
+        if (r - 1.0).abs() <= band {
+            return None;
+        }
+        let r0 = total(then) / rest;
+        away(r, r0).then(|| {
+            (
+                range.start + tv.tets[0][0] as usize,
+                FaultKind::VolumeRunaway {
+                    ratio: r as f32,
+                    before: r0 as f32,
+                },
+            )
+        })
     }
 
     /// Put island `k` back to the snapshot and clear its multipliers.

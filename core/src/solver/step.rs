@@ -155,6 +155,7 @@ impl System {
         for s in 0..fr.substeps {
             self.predict(&fr);
             self.move_targets(&fr, s);
+            integrator::targets(self, fr.mode);
             let record = s + 1 == fr.substeps;
             self.start_projection(&fr, record);
             for it in 0..fr.iterations {

@@ -48,10 +48,23 @@
 //! equilibrium is a fixed point of the sweeps whatever their number (a prediction
 //! with gravity in it would leave a sag the sweeps never finish removing).
 //!
-//! Everything the energies do not hold stays a projection after each sweep, as in
-//! the other modes: the strain limits, the surface volumes, attachments, contacts and
-//! planes, and the repair of inverted tets ([`crate::constraints::TetVolumes::repair`]).
-//! The tets' own XPBD projection is skipped (their energy is here).
+//! # Contacts and attachments
+//! The frame's contact candidates whose nodes all lie in the island, and its active
+//! attachments, are also energies of the node steps: a penetrating pair with gap
+//! `g < 0` (the projection's geometry: the nearest point of the triangle, a centre
+//! that passed through the face counted on its starting side) adds `½ k g²` with
+//! `k = s / (h² Σ_j w_j |∇_j g|²)`, an attachment `½ k |x − t|²` with `k = s m/h²`
+//! (both capped by `1/α` of a compliant contact or attachment), `s` =
+//! [`CONTACT_SHARE`]. Without them the node steps, which then do not see the
+//! contacts, pull the nodes the projection pushed out back in at every sweep, and
+//! a grasped gallbladder crumples (STABILITY.md, finding 11). Pairs across islands
+//! stay projections only. Friction stays in the projection.
+//!
+//! Everything else stays a projection after each sweep, as in the other modes: the
+//! strain limits, the surface volumes, planes, contacts and attachments again (so
+//! they are held exactly, not only to the penalty's share), and the repair of
+//! inverted tets ([`crate::constraints::TetVolumes::repair`]). The tets' own XPBD
+//! projection is skipped (their energy is here).
 
 use crate::constraints::{six_volume_and_gradients, TetVolumes};
 use crate::solver::island::Island;
@@ -65,9 +78,18 @@ pub const PARALLEL_COLOUR: usize = 1024;
 
 /// A hard tet (`α = 0`) is given the compliance at which its stiffness along its
 /// volume gradient is `1 / HARD_TET_SHARE` times the inertia `m/h²` of its lightest
-/// movable corner (gradients taken at the first substep of each new `h`): stiff enough to hold the volume to about that share of what the inertia
+/// movable corner (gradients taken at the first substep of each new `h`): stiff
+/// enough to hold the volume to about that share of what the inertia
 /// alone would let it move, soft enough for the node steps to stay well conditioned.
 pub const HARD_TET_SHARE: f32 = 1e-4;
+
+/// The stiffness of the contact and attachment energies in units of the inertia they
+/// act against: a contact's penalty is `CONTACT_SHARE / (h² Σ w_j |∇_j g|²)` (a joint
+/// step of the pair's nodes alone would close `CONTACT_SHARE / (1 + CONTACT_SHARE)`
+/// of the gap), a hard attachment's `CONTACT_SHARE m/h²`; the projections after the
+/// sweep close the rest. How the default scene fares with it, against projections
+/// only, over fourteen settings: STABILITY.md, finding 11.
+pub const CONTACT_SHARE: f32 = 4.0;
 
 /// One spring as one of its nodes sees it.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -136,6 +158,52 @@ pub struct BlockDescent {
     pub alpha_for: f32,
     /// Scratch: the steps of one colour's nodes.
     pub steps: Vec<Vec3>,
+    /// Each node's slot in [`Self::order`].
+    pub slot_of: Vec<u32>,
+    /// Each slot's contacts this frame, as `spring_start`: those of slot `k` are
+    /// `node_contacts[contact_start[k] .. contact_start[k + 1]]` (empty until a frame
+    /// has contact candidates inside the island).
+    pub contact_start: Vec<u32>,
+    /// The contacts of each node, grouped by slot (see [`NodeContact`]).
+    pub node_contacts: Vec<NodeContact>,
+    /// The contacts' stiffness limit `1/compliance` (N/m; infinite for hard
+    /// contacts).
+    pub contact_cap: f32,
+    /// Each slot's active attachments this frame, as `spring_start` (empty when the
+    /// island has none).
+    pub attach_start: Vec<u32>,
+    /// The attachments of each node, grouped by slot (see [`NodeAttachment`]).
+    pub node_attachments: Vec<NodeAttachment>,
+}
+
+/// An active attachment of a node to a target point, as its node sees it.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct NodeAttachment {
+    /// The attachment's index in the world's attachments.
+    pub attachment: u32,
+    /// Its target this substep (m).
+    pub target: Vec3,
+    /// Its stiffness limit `1/α` (N/m; infinite for a hard attachment).
+    pub cap: f32,
+}
+
+/// One contact candidate as one of its nodes sees it (local node indices): the gap
+/// `g = n · (x_p − q) − r` between a sphere's centre `x_p` and the nearest point `q`
+/// of the other sphere's centre (`tri` false: `q = x_{o[0]}`) or of the triangle
+/// `o` (`q = Σ b_j x_{o[j]}`), `r` the two radii (or radius and thickness).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct NodeContact {
+    /// The sphere's node.
+    pub p: u32,
+    /// The other sphere's node (three times), or the triangle's corners.
+    pub o: [u32; 3],
+    /// Against a triangle.
+    pub tri: bool,
+    /// Which of the pair's nodes this entry is for: 0 the sphere `p`, `1 + j` the
+    /// other's node `o[j]`.
+    pub role: u8,
+    /// Reach `r` (m).
+    pub reach: f32,
 }
 
 impl BlockDescent {
@@ -261,8 +329,18 @@ impl BlockDescent {
                 .extend_from_slice(&node_springs[count[i] as usize..count[i + 1] as usize]);
             tets_by_slot.extend_from_slice(&node_tets[tcount[i] as usize..tcount[i + 1] as usize]);
         }
+        let mut slot_of = vec![0u32; n];
+        for (k, &i) in order.iter().enumerate() {
+            slot_of[i as usize] = k as u32;
+        }
         *self = Self {
             built: true,
+            slot_of,
+            contact_start: Vec::new(),
+            node_contacts: Vec::new(),
+            contact_cap: f32::INFINITY,
+            attach_start: Vec::new(),
+            node_attachments: Vec::new(),
             order,
             colours: starts,
             spring_start,
@@ -289,13 +367,155 @@ fn prefix(v: &mut [u32]) {
     }
 }
 
-/// Build each island's structures the first time they are needed.
+/// Build each island's structures the first time they are needed; hand each island
+/// the frame's contact candidates that lie inside it (see [`NodeContact`]).
 pub(super) fn prepare(sys: &mut System) {
     for isl in &mut sys.islands {
         if !isl.block_descent.built {
             let n = isl.len as usize;
             isl.block_descent.build(&isl.springs, &isl.tet_volumes, n);
         }
+    }
+    gather_contacts(sys);
+    gather_attachments(sys);
+}
+
+/// Per slot of each island, the active attachments of its nodes.
+fn gather_attachments(sys: &mut System) {
+    for isl in &mut sys.islands {
+        isl.block_descent.attach_start.clear();
+        isl.block_descent.node_attachments.clear();
+    }
+    let a = &sys.attachments;
+    if a.is_empty() {
+        return;
+    }
+    let islands = &mut sys.islands;
+    let mut by_island: Vec<Vec<(u32, NodeAttachment)>> = vec![Vec::new(); islands.len()];
+    for k in 0..a.len() {
+        if !a.active[k] {
+            continue;
+        }
+        let g = a.nodes[k];
+        let q = islands.partition_point(|i| i.first + i.len <= g);
+        if q >= islands.len() {
+            continue;
+        }
+        let alpha = a.compliances[k];
+        by_island[q].push((
+            g - islands[q].first,
+            NodeAttachment {
+                attachment: k as u32,
+                target: a.substep_targets[k],
+                cap: if alpha > 0.0 {
+                    1.0 / alpha
+                } else {
+                    f32::INFINITY
+                },
+            },
+        ));
+    }
+    for (isl, list) in islands.iter_mut().zip(by_island) {
+        let bd = &mut isl.block_descent;
+        if list.is_empty() || !bd.built {
+            continue;
+        }
+        let (start, items) = by_slot(&bd.slot_of, list);
+        bd.attach_start = start;
+        bd.node_attachments = items;
+    }
+}
+
+/// `(node, item)` pairs grouped by the node's slot: the CSR starts and the items.
+fn by_slot<T: Copy + Default>(slot_of: &[u32], list: Vec<(u32, T)>) -> (Vec<u32>, Vec<T>) {
+    let n = slot_of.len();
+    let mut start = vec![0u32; n + 1];
+    for (i, _) in &list {
+        start[slot_of[*i as usize] as usize + 1] += 1;
+    }
+    prefix(&mut start);
+    let mut fill = start.clone();
+    let mut items = vec![T::default(); list.len()];
+    for (i, e) in list {
+        let at = &mut fill[slot_of[i as usize] as usize];
+        items[*at as usize] = e;
+        *at += 1;
+    }
+    (start, items)
+}
+
+/// After the targets moved to substep's: the attachments' targets copied in.
+pub(super) fn targets(sys: &mut System) {
+    let a = &sys.attachments;
+    for isl in &mut sys.islands {
+        for e in &mut isl.block_descent.node_attachments {
+            e.target = a.substep_targets[e.attachment as usize];
+        }
+    }
+}
+
+/// The contact candidates whose nodes all lie in one island, per node slot of that
+/// island. Pairs across islands stay projections only (their nodes are on other
+/// threads' slices during the sweep).
+fn gather_contacts(sys: &mut System) {
+    for isl in &mut sys.islands {
+        let bd = &mut isl.block_descent;
+        bd.contact_start.clear();
+        bd.node_contacts.clear();
+    }
+    let c = &mut sys.contacts;
+    if c.is_empty() {
+        return;
+    }
+    if !c.prepared.valid {
+        c.prepare(&sys.colliders, sys.nodes.len());
+    }
+    let cap = if c.compliance > 0.0 {
+        1.0 / c.compliance
+    } else {
+        f32::INFINITY
+    };
+    let pp = &c.prepared;
+    let islands = &mut sys.islands;
+    // Island of a world node: the islands are sorted, contiguous ranges.
+    let island_of = |g: u32| islands.partition_point(|i| i.first + i.len <= g);
+    let mut by_island: Vec<Vec<(u32, NodeContact)>> = vec![Vec::new(); islands.len()];
+    for (k, (&p, o)) in pp.p.iter().zip(&pp.other).enumerate() {
+        let tri = k >= pp.sphere_pairs;
+        let q = island_of(p);
+        if q >= islands.len() || o.iter().any(|&g| island_of(g) != q) {
+            continue;
+        }
+        let first = islands[q].first;
+        let e = NodeContact {
+            p: p - first,
+            o: o.map(|g| g - first),
+            tri,
+            role: 0,
+            reach: pp.reach[k],
+        };
+        let list = &mut by_island[q];
+        list.push((e.p, e));
+        let corners = if tri { 3 } else { 1 };
+        for j in 0..corners {
+            list.push((
+                e.o[j],
+                NodeContact {
+                    role: 1 + j as u8,
+                    ..e
+                },
+            ));
+        }
+    }
+    for (isl, list) in islands.iter_mut().zip(by_island) {
+        let bd = &mut isl.block_descent;
+        if list.is_empty() || !bd.built {
+            continue;
+        }
+        bd.contact_cap = cap;
+        let (start, items) = by_slot(&bd.slot_of, list);
+        bd.node_contacts = items;
+        bd.contact_start = start;
     }
 }
 
@@ -374,6 +594,7 @@ struct Ctx<'a> {
     x0: &'a [Vec3],
     y: &'a [Vec3],
     m: &'a [f32],
+    w: &'a [f32],
     inv_h: f32,
     inv_h2: f32,
 }
@@ -468,6 +689,22 @@ fn node_step(c: &Ctx<'_>, x: &[Vec3], i: usize, slot: usize) -> (Vec3, bool) {
         grad += force * gc;
         hess += outer(gc, gc * stiff);
     }
+    let contacts = bd.contact_start.get(slot..slot + 2);
+    if let Some(&[lo, hi]) = contacts {
+        for e in &bd.node_contacts[lo as usize..hi as usize] {
+            if let Some((g, gi, k)) = contact_term(c, bd.contact_cap, x, e) {
+                grad += (k * g) * gi;
+                hess += outer(gi, gi * k);
+            }
+        }
+    }
+    if let Some(&[lo, hi]) = bd.attach_start.get(slot..slot + 2) {
+        for e in &bd.node_attachments[lo as usize..hi as usize] {
+            let k = (CONTACT_SHARE * inertia).min(e.cap);
+            grad += k * (xi - e.target);
+            hess += Mat3::from_diagonal(Vec3::splat(k));
+        }
+    }
     let det = hess.determinant();
     if !(det.is_finite() && det > 0.0) {
         return (Vec3::ZERO, inverted);
@@ -478,6 +715,79 @@ fn node_step(c: &Ctx<'_>, x: &[Vec3], i: usize, slot: usize) -> (Vec3, bool) {
     } else {
         (Vec3::ZERO, inverted)
     }
+}
+
+/// A penetrating contact's gap `g < 0`, its gradient for the entry's node and the
+/// penalty stiffness `k` of its energy `½ k g²`, at positions `x`; `None` where
+/// the pair does not touch. The geometry is the projection's (the nearest point of
+/// the triangle, a centre that passed through the face counted on the side it came
+/// from at the substep's start); `k = CONTACT_SHARE / (h² Σ w_j |∇_j g|²)`, the
+/// stiffness at which a step of all the pair's nodes together would close
+/// [`CONTACT_SHARE`] of the gap with no other force, capped by the contacts'
+/// `1/compliance`.
+#[inline]
+fn contact_term(c: &Ctx<'_>, cap: f32, x: &[Vec3], e: &NodeContact) -> Option<(f32, Vec3, f32)> {
+    let (p, w) = (e.p as usize, c.w);
+    let xp = x[p];
+    // `n` the unit direction the gap grows along, `s` the signed distance.
+    let (bw, n, s, wsum) = if e.tri {
+        let [a, b, cc] = e.o.map(|k| x[k as usize]);
+        let bw = viscera_simd::contacts::closest_weights_scalar(
+            xp.to_array(),
+            a.to_array(),
+            b.to_array(),
+            cc.to_array(),
+        );
+        let d = xp - (a * bw[0] + b * bw[1] + cc * bw[2]);
+        let face = (b - a).cross(cc - a);
+        let [a0, b0, c0] = e.o.map(|k| c.x0[k as usize]);
+        let start = if (c.x0[p] - a0).dot((b0 - a0).cross(c0 - a0)) >= 0.0 {
+            1.0
+        } else {
+            -1.0
+        };
+        let now = if d.dot(face) >= 0.0 { 1.0 } else { -1.0 };
+        let inside = bw.iter().all(|&v| v > 0.0);
+        let sign = if inside && now * start < 0.0 {
+            -1.0
+        } else {
+            1.0
+        };
+        let l = d.length();
+        let (n, s) = if l <= 1e-9 {
+            let fl = face.length();
+            if fl <= 0.0 {
+                return None;
+            }
+            (face * (start / fl), sign * l)
+        } else {
+            (d * (sign / l), sign * l)
+        };
+        let wsum = w[p]
+            + (0..3)
+                .map(|j| bw[j] * bw[j] * w[e.o[j] as usize])
+                .sum::<f32>();
+        (bw, n, s, wsum)
+    } else {
+        let o = e.o[0] as usize;
+        let d = xp - x[o];
+        let l = d.length();
+        if l <= f32::MIN_POSITIVE {
+            return None;
+        }
+        ([1.0, 0.0, 0.0], d / l, l, w[p] + w[o])
+    };
+    let g = s - e.reach;
+    if g >= 0.0 || wsum <= 0.0 {
+        return None;
+    }
+    let gi = if e.role == 0 {
+        n
+    } else {
+        -bw[e.role as usize - 1] * n
+    };
+    let k = (CONTACT_SHARE * c.inv_h2 / wsum).min(cap);
+    Some((g, gi, k))
 }
 
 /// One sweep over the island's colours, then the repair of inverted tets (where a
@@ -491,6 +801,7 @@ pub(super) fn project(fr: &Frame, isl: &mut Island, vw: &mut Views<'_>) {
             x0: vw.xp,
             y: vw.pred,
             m: vw.m,
+            w: vw.w,
             inv_h: 1.0 / fr.dt,
             inv_h2: 1.0 / (fr.dt * fr.dt),
         };

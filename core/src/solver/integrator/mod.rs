@@ -44,6 +44,13 @@ pub(super) fn prepare(sys: &mut System, settings: &SolverSettings, dt: f32) {
     }
 }
 
+/// Each substep, after the attachments' targets moved to the substep's.
+pub(super) fn targets(sys: &mut System, mode: SpringMode) {
+    if mode == SpringMode::Vbd {
+        block_descent::targets(sys);
+    }
+}
+
 /// At the start of a substep, on an awake island: the forces the prediction kicks
 /// with, written to `vw.f` (the island's external forces included), and whatever the
 /// integrator does to the starting velocities before the kick.
