@@ -9,6 +9,8 @@ pub use viscera_lab::{calibrate, held_out, liver_fem, plot, resolution};
 
 pub mod sweep;
 
+pub mod chole;
+
 pub mod chart;
 
 use glam::Vec3;

@@ -168,6 +168,7 @@ fn blown_up(hollow: bool, force: f32) -> World {
     };
     scene.settings(SolverSettings {
         gravity: Vec3::ZERO,
+        spring_mode: viscera::SpringMode::Vbd,
         ..SolverSettings::default()
     });
     let (mut world, _) = scene.build().expect("valid scene");
@@ -181,9 +182,10 @@ fn blown_up(hollow: bool, force: f32) -> World {
     world
 }
 
-/// A body whose volume runs away, slower than the speed bound, is reported as a
-/// volume runaway (and restored) once its volume leaves half to one and a half
-/// times its target: a hollow organ (its enclosed volume) and a solid (its tets').
+/// In block descent, a body whose volume runs away, slower than the speed bound, is
+/// reported as a volume runaway (and restored) once its volume leaves half to one and
+/// a half times its target: a hollow organ (its enclosed volume) and a solid (its
+/// tets').
 #[test]
 fn a_volume_that_runs_away_is_reported() {
     for (hollow, force) in [(true, 20.0_f32), (false, 20.0)] {

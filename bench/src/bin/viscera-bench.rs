@@ -43,6 +43,110 @@ enum Command {
     /// with `Material::liver_calibrated()` (per-spring, fitted at 650 nodes), and the
     /// spread across resolutions.
     Resolution(ResolutionArgs),
+    /// The default cholecystectomy against its own converged run (explicit, 64
+    /// substeps x 16 sweeps): each setting's mean organ-node distance to it over the
+    /// 300 frames (every 10th sampled), its time per frame, the faults and the
+    /// gallbladder's largest volume error.
+    Chole(CholeArgs),
+}
+
+#[derive(Args)]
+struct CholeArgs {
+    /// Settings (comma separated): `default` (the scene as shipped) or
+    /// `MODE:SUBSTEPSxSWEEPS`, e.g. `vbd:4x2`.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "default,explicit:8x4,constraint:8x4,vbd:1x4,vbd:2x2,vbd:3x2,vbd:4x2,vbd:4x4,vbd:8x4"
+    )]
+    settings: Vec<String>,
+    /// Print one JSON object after the table.
+    #[arg(long)]
+    json: bool,
+}
+
+/// `default` or `MODE:SxI`.
+fn chole_setting(s: &str) -> Result<viscera_bench::chole::CholeSetting, String> {
+    use viscera_bench::chole::CholeSetting;
+    if s == "default" {
+        return Ok(CholeSetting::shipped());
+    }
+    let bad =
+        || format!("setting `{s}`: expected `default` or MODE:SUBSTEPSxSWEEPS (e.g. vbd:4x2)");
+    let (mode, counts) = s.split_once(':').ok_or_else(bad)?;
+    let mode: viscera::SpringMode = mode.parse().map_err(|e| format!("setting `{s}`: {e}"))?;
+    let (a, b) = counts.split_once('x').ok_or_else(bad)?;
+    let sub: u32 = a.parse().map_err(|_| bad())?;
+    let sw: u32 = b.parse().map_err(|_| bad())?;
+    if sub == 0 || sw == 0 {
+        return Err(format!(
+            "setting `{s}`: substeps and sweeps must be at least 1"
+        ));
+    }
+    Ok(CholeSetting::fixed(mode, sub, sw))
+}
+
+fn chole(a: &CholeArgs) -> Result<(), String> {
+    use viscera_bench::chole;
+    let settings = a
+        .settings
+        .iter()
+        .map(|s| chole_setting(s))
+        .collect::<Result<Vec<_>, _>>()?;
+    let (reference, (res_mean, res_max)) = chole::reference()?;
+    let points = chole::measure(&settings, &reference)?;
+    println!(
+        "reference: explicit {}x{} ({:.2} ms/frame); against {}x{}: mean {:.4} mm, largest sample {:.4} mm",
+        chole::REFERENCE_SUBSTEPS,
+        chole::REFERENCE_SWEEPS,
+        reference.ms_per_frame,
+        chole::REFERENCE_SUBSTEPS / 2,
+        chole::REFERENCE_SWEEPS,
+        1e3 * res_mean,
+        1e3 * res_max
+    );
+    println!(
+        "{:<30} {:>9} {:>9} {:>10} {:>10} {:>9} {:>7} {:>9}",
+        "setting", "ms/frame", "substeps", "mean mm", "max mm", "rel %", "faults", "vol err %"
+    );
+    for p in &points {
+        println!(
+            "{:<30} {:>9.3} {:>9.2} {:>10.4} {:>10.4} {:>9.4} {:>7} {:>9.3}",
+            p.setting.label(),
+            p.ms_per_frame,
+            p.mean_substeps,
+            p.mean_mm,
+            p.max_mm,
+            100.0 * p.relative,
+            p.faults,
+            100.0 * p.volume_error
+        );
+    }
+    if a.json {
+        let rows: Vec<String> = points
+            .iter()
+            .map(|p| {
+                format!(
+                    "{{\"setting\":\"{}\",\"ms_per_frame\":{:.4},\"mean_substeps\":{:.3},\"mean_mm\":{:.6},\"max_mm\":{:.6},\"relative\":{:.6e},\"faults\":{},\"volume_error\":{:.6e}}}",
+                    p.setting.label(),
+                    p.ms_per_frame,
+                    p.mean_substeps,
+                    p.mean_mm,
+                    p.max_mm,
+                    p.relative,
+                    p.faults,
+                    p.volume_error
+                )
+            })
+            .collect();
+        println!(
+            "{{\"reference_resolution_mm\":[{:.6},{:.6}],\"points\":[{}]}}",
+            1e3 * res_mean,
+            1e3 * res_max,
+            rows.join(",")
+        );
+    }
+    Ok(())
 }
 
 #[derive(Args)]
@@ -262,6 +366,13 @@ fn main() -> ExitCode {
                 }
             }
         }
+        Command::Chole(a) => match chole(&a) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("viscera-bench chole: {e}");
+                ExitCode::FAILURE
+            }
+        },
         Command::Accuracy(a) => match accuracy(&a) {
             Ok(()) => ExitCode::SUCCESS,
             Err(e) => {

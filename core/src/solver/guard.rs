@@ -42,12 +42,20 @@
 //! or blown up by contacts the solve does not resolve keeps its nodes slow and its
 //! energy fed by the tool. So the check also takes each closed surface's enclosed
 //! volume over its target (pressure times rest volume) and the island's summed tet
-//! volume over its rest volume; a ratio outside `1 ± VOLUME_BAND` (half to one and a
+//! volume over its rest volume (of the volumes stiffer than
+//! [`VOLUME_GUARD_MIN_BULK`]); a ratio outside `1 ± VOLUME_BAND` (half to one and a
 //! half) that is farther from 1 than at the frame's start fails the island
 //! ([`FaultKind::VolumeRunaway`]). A body that starts outside the band (an inverted
 //! one, say) is not held there as long as each frame brings it closer. The sums are
 //! one pass over the triangles and the tets, taken again at the frame's start
 //! positions only for a ratio outside the band.
+//!
+//! This check runs in block descent ([`crate::SpringMode::Vbd`]) only, the mode in
+//! which grasped organs have been seen to crumple (STABILITY.md, finding 11). A body
+//! can also leave the band by plain physics: a 2 cm box of 1 N/m springs pulled by
+//! 100 N stretches to many times its volume, and the property tests draw such cases
+//! in the explicit and constraint modes, where no crumpling has been seen and a
+//! volume band would report loads, not faults.
 //!
 //! Contacts couple islands; an island that exploded can have pushed a neighbour's
 //! nodes within the same frame, and the neighbour then fails the check too and is
@@ -124,6 +132,13 @@ pub const ENERGY_FLOOR_SPEED: f32 = 1e-3;
 /// simulator applies halves or doubles an organ's volume, while a crumpled or
 /// ballooning body passes either within a few frames.
 pub const VOLUME_BAND: f32 = 0.5;
+
+/// The least bulk modulus (Pa) a volume must hold for [`FaultKind::VolumeRunaway`] to
+/// watch it: a closed surface or tet of compliance `α` and rest volume `V0` holds
+/// `κ = 36 V0 / α` (infinite for a hard one). Organ tissue is of 10 kPa and more; a
+/// body far softer (the stress matrix's 1 Pa tissue) may lose or gain half its
+/// volume under its own weight.
+pub const VOLUME_GUARD_MIN_BULK: f32 = 1.0e3;
 
 /// What the check saw.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -244,13 +259,16 @@ impl System {
     ///
     /// `energy` holds, per island, an energy-growth verdict of this frame
     /// ([`EnergyWatch::check`]; empty for none): an island whose state is finite and
-    /// under the speed bound but that has one fails with it.
+    /// under the speed bound but that has one fails with it. With `volumes` (block
+    /// descent) the volumes are checked too.
+    #[allow(clippy::too_many_arguments)]
     pub fn contain(
         &mut self,
         s: &Snapshot,
         speed_bound: f32,
         frame: u64,
         energy: &[Option<FaultKind>],
+        volumes: bool,
         out: &mut Vec<Fault>,
     ) -> usize {
         if s.positions.len() != self.nodes.len() {
@@ -302,7 +320,7 @@ impl System {
                     seen = Some((fastest, *kind));
                 }
             }
-            if seen.is_none() {
+            if seen.is_none() && volumes {
                 seen = self.volume_runaway(k, &s.positions);
             }
             let Some((node, kind)) = seen else {
@@ -329,10 +347,14 @@ impl System {
         let (now, then) = (&self.nodes.positions[range.clone()], &start[range.clone()]);
         let band = f64::from(VOLUME_BAND);
         let away = |r: f64, r0: f64| (r - 1.0).abs() > band && (r - 1.0).abs() > (r0 - 1.0).abs();
+        // κ = 36 V0 / α = 6 (6 V0) / α.
+        let stiff = |rest_6v: f32, alpha: f32| {
+            alpha <= 0.0 || 6.0 * rest_6v / alpha >= VOLUME_GUARD_MIN_BULK
+        };
         let sv = &isl.surface_volumes;
         for c in 0..sv.len() {
             let target = f64::from(sv.pressures[c]) * f64::from(sv.rest_6v[c]);
-            if target <= 0.0 {
+            if target <= 0.0 || !stiff(sv.rest_6v[c], sv.compliances[c]) {
                 continue;
             }
             let r = sv.sum_6v(c, now) / target;
@@ -355,14 +377,20 @@ impl System {
         if tv.is_empty() {
             return None;
         }
-        let rest: f64 = tv.rest_6v.iter().map(|&v| f64::from(v)).sum();
+        let held = |t: usize| stiff(tv.rest_6v[t], tv.compliances[t]);
+        let rest: f64 = (0..tv.len())
+            .filter(|&t| held(t))
+            .map(|t| f64::from(tv.rest_6v[t]))
+            .sum();
         if rest <= 0.0 {
             return None;
         }
         let total = |x: &[Vec3]| -> f64 {
             tv.tets
                 .iter()
-                .map(|t| {
+                .enumerate()
+                .filter(|&(t, _)| held(t))
+                .map(|(_, t)| {
                     let [a, b, c, d] = t.map(|q| x[q as usize].as_dvec3());
                     (b - a).cross(c - a).dot(d - a)
                 })

@@ -130,6 +130,7 @@ impl System {
             guards.speed_bound,
             frame,
             &watch.verdicts,
+            settings.spring_mode == SpringMode::Vbd,
             faults,
         );
         self.energy = watch;
