@@ -33,8 +33,12 @@
 //!
 //!     cargo run --release --manifest-path bench/peer/Cargo.toml -- [--sizes 650,3k,10k,100k]
 //!         [--seconds 3] [--ref-substeps 320] [--ref-iterations 64]
-//!         [--viscera-substeps 5,10,20] [--rapier-iterations 4,8,16] [--young E]
+//!         [--viscera-substeps 5,10,20] [--vbd 1x2,2x2,4x4] [--rapier-iterations 4,8,16] [--young E]
 //!         [--no-fem] [--no-rapier]
+//!
+//! `--vbd` adds viscera rows in block descent (`SpringMode::Vbd`, substeps × sweeps),
+//! judged against the same (explicit) reference: a settled beam is the static
+//! equilibrium whichever integrator reached it.
 //!
 //! Defaults: `--sizes 650`, the rest as shown. `--no-rapier` runs viscera alone.
 
@@ -44,7 +48,7 @@ use glam::Vec3;
 use rapier3d::prelude as rp;
 use viscera::geometry::procedural::box_tets;
 use viscera::geometry::TetMesh;
-use viscera::{Material, SceneBuilder, SolverSettings, StrainLimit};
+use viscera::{Material, SceneBuilder, SolverSettings, SpringMode, StrainLimit};
 
 const LENGTH: f32 = 0.1;
 const SIDE: f32 = 0.02;
@@ -174,8 +178,20 @@ fn time_steps(frames: usize, mut step: impl FnMut()) -> f64 {
     start.elapsed().as_secs_f64() * 1e3 / (frames - skip).max(1) as f64
 }
 
-/// viscera on the beam with `substeps` substeps (4 iterations each) per frame.
+/// viscera on the beam with `substeps` substeps (4 iterations each) per frame, the
+/// explicit springs.
 fn run_viscera(b: &Beam, substeps: u32, seconds: f64) -> (Run, Vec<f32>) {
+    run_viscera_in(b, SpringMode::Explicit, substeps, 4, seconds)
+}
+
+/// viscera on the beam in `mode` with `substeps` substeps of `sweeps` sweeps.
+fn run_viscera_in(
+    b: &Beam,
+    mode: SpringMode,
+    substeps: u32,
+    sweeps: u32,
+    seconds: f64,
+) -> (Run, Vec<f32>) {
     let s = b.h / 0.01;
     let mut material = beam_material();
     let e_star = 0.002 * s;
@@ -189,7 +205,8 @@ fn run_viscera(b: &Beam, substeps: u32, seconds: f64) -> (Run, Vec<f32>) {
     scene.settings(SolverSettings {
         frame_dt: FRAME_DT,
         substeps,
-        iterations: 4,
+        iterations: sweeps,
+        spring_mode: mode,
         gravity: Vec3::new(0.0, 0.0, GRAVITY),
         ..SolverSettings::default()
     });
@@ -289,7 +306,8 @@ fn run_rapier(
 }
 
 /// The options this tool takes: those followed by a value, then the flags.
-const VALUED: [&str; 7] = [
+const VALUED: [&str; 8] = [
+    "--vbd",
     "--sizes",
     "--seconds",
     "--ref-substeps",
@@ -389,8 +407,8 @@ fn row(engine: &str, config: &str, nodes: usize, r: Run, reference: f64, viscera
 }
 
 const USAGE: &str = "viscera-peer [--sizes 650,3k,10k,100k] [--seconds 3] [--ref-substeps 320] \
-[--ref-iterations 64] [--viscera-substeps 5,10,20] [--rapier-iterations 4,8,16] [--young E] \
-[--no-fem] [--no-rapier]";
+[--ref-iterations 64] [--viscera-substeps 5,10,20] [--vbd 1x2,2x2,4x4] [--rapier-iterations 4,8,16] \
+[--young E] [--no-fem] [--no-rapier]";
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -424,6 +442,20 @@ fn run(args: &[String]) -> Result<usize, String> {
     let ref_iterations: usize = arg(args, "--ref-iterations")?.unwrap_or(64);
     let vsub: Vec<u32> = list(args, "--viscera-substeps", "5,10,20")?;
     let rit: Vec<usize> = list(args, "--rapier-iterations", "4,8,16")?;
+    let vbd: Vec<String> = list(args, "--vbd", "1x2,2x2,4x4")?;
+    let vbd: Vec<(u32, u32)> = vbd
+        .iter()
+        .filter(|v| !v.is_empty())
+        .map(|v| {
+            let bad = || format!("--vbd: cannot read `{v}` (SUBSTEPSxSWEEPS, e.g. 2x2)");
+            let (a, c) = v.split_once('x').ok_or_else(bad)?;
+            let (a, c): (u32, u32) = (a.parse().map_err(|_| bad())?, c.parse().map_err(|_| bad())?);
+            if !(1..=100_000).contains(&a) || !(1..=1000).contains(&c) {
+                return Err(format!("--vbd {v}: substeps in 1..=100000, sweeps in 1..=1000"));
+            }
+            Ok((a, c))
+        })
+        .collect::<Result<_, String>>()?;
     let with_fem = !args.iter().any(|a| a == "--no-fem");
     let with_rapier = !args.iter().any(|a| a == "--no-rapier");
     let mut young: Option<f32> = arg(args, "--young")?;
@@ -492,6 +524,17 @@ fn run(args: &[String]) -> Result<usize, String> {
             flagged += usize::from(row(
                 "viscera",
                 &format!("{s} sub x4"),
+                n,
+                r,
+                vref.sag,
+                vref.sag,
+            ));
+        }
+        for &(s, it) in &vbd {
+            let (r, _) = run_viscera_in(&b, SpringMode::Vbd, s, it, seconds);
+            flagged += usize::from(row(
+                "viscera",
+                &format!("vbd {s}x{it}"),
                 n,
                 r,
                 vref.sag,
