@@ -113,6 +113,7 @@
 //! assert!(world.bodies()[0].tissue.is_some());
 //! ```
 
+use crate::geometry::measure::unique_edges;
 use crate::material::{Material, StrainLimit};
 use glam::{DVec3, Vec3};
 
@@ -576,22 +577,6 @@ pub struct MeshConstants {
     /// Bulk modulus `κ_v` (Pa) left to each tet's volume constraint (solids; empty for
     /// surfaces); 0 where the tet gets none.
     pub tet_bulk: Vec<f32>,
-}
-
-/// Sorted unique edges of the elements, as the builder lays them out.
-fn unique_edges<const N: usize>(elems: &[[u32; N]]) -> Vec<[u32; 2]> {
-    let mut edges = Vec::with_capacity(elems.len() * N * (N - 1) / 2);
-    for el in elems {
-        for a in 0..N {
-            for b in a + 1..N {
-                let (i, j) = (el[a], el[b]);
-                edges.push([i.min(j), i.max(j)]);
-            }
-        }
-    }
-    edges.sort_unstable();
-    edges.dedup();
-    edges
 }
 
 /// The six edges of a tet as corner pairs, in the order the fit uses.

@@ -3,6 +3,7 @@
 use super::{BodyDesc, BodyMaterial, BuildError, BuildReport, ElementKind, Shape};
 use crate::constraints::six_volume_and_gradients;
 use crate::data::NodeKind;
+use crate::geometry::measure::unique_edges;
 use crate::material::Material;
 use crate::solver::{Elements, System};
 use crate::tissue::{self, Tissue};
@@ -53,22 +54,6 @@ fn check_indices<const N: usize>(
         }
     }
     Ok(())
-}
-
-/// Unique undirected edges of the elements, sorted.
-fn unique_edges<const N: usize>(elems: &[[u32; N]]) -> Vec<[u32; 2]> {
-    let mut edges = Vec::with_capacity(elems.len() * N * (N - 1) / 2);
-    for el in elems {
-        for a in 0..N {
-            for b in a + 1..N {
-                let (i, j) = (el[a], el[b]);
-                edges.push([i.min(j), i.max(j)]);
-            }
-        }
-    }
-    edges.sort_unstable();
-    edges.dedup();
-    edges
 }
 
 fn mean_edge(p: &[Vec3]) -> f32 {

@@ -108,3 +108,21 @@ pub fn check_closed(tris: &[[u32; 3]]) -> Result<(), SurfaceDefect> {
     }
     Ok(())
 }
+
+/// The elements' unique undirected edges `[min, max]`, sorted (the order the builder
+/// lays the springs out in).
+#[must_use]
+pub fn unique_edges<const N: usize>(elems: &[[u32; N]]) -> Vec<[u32; 2]> {
+    let mut edges = Vec::with_capacity(elems.len() * N * (N - 1) / 2);
+    for el in elems {
+        for a in 0..N {
+            for b in a + 1..N {
+                let (i, j) = (el[a], el[b]);
+                edges.push([i.min(j), i.max(j)]);
+            }
+        }
+    }
+    edges.sort_unstable();
+    edges.dedup();
+    edges
+}
