@@ -191,11 +191,12 @@ fn a_volume_that_runs_away_is_reported() {
     for (hollow, force) in [(true, 20.0_f32), (false, 20.0)] {
         let mut w = blown_up(hollow, force);
         let mut first = None;
-        let mut largest = 0.0_f64;
+        let (mut largest, mut smallest) = (0.0_f64, f64::INFINITY);
         for frame in 1..=300u64 {
             w.step();
             let r = w.volume_ratio(0);
             largest = largest.max(r);
+            smallest = smallest.min(r);
             if let Some(f) = w.faults().first() {
                 println!("hollow {hollow}: {f}");
                 first = Some((frame, f.kind));
@@ -205,13 +206,16 @@ fn a_volume_that_runs_away_is_reported() {
         let (frame, kind) = first.unwrap_or_else(|| {
             panic!("hollow {hollow}: no fault in 300 frames (largest volume ratio {largest})")
         });
+        // Blown out, the sac grows; the box's tets are pushed through themselves (the
+        // repair is suspended under loads), so their signed sum falls instead.
         assert!(
-            matches!(kind, viscera::FaultKind::VolumeRunaway { ratio, .. } if ratio > 1.5),
+            matches!(kind, viscera::FaultKind::VolumeRunaway { ratio, .. } if !(0.5..=1.5).contains(&ratio)),
             "hollow {hollow}: frame {frame}: {kind:?}"
         );
         assert!(
-            largest <= 1.5 + 1e-6,
-            "restored before the caller saw more: {largest}"
+            (0.5 - 1e-6..=1.5 + 1e-6).contains(&smallest)
+                && (0.5 - 1e-6..=1.5 + 1e-6).contains(&largest),
+            "restored before the caller saw more: {smallest} to {largest}"
         );
     }
 }

@@ -1473,6 +1473,8 @@ fn prop_rest_stays_at_rest() {
 const LOAD_RESOLUTION: f32 = 0.1;
 /// The band of property 4 left to the solver (unresolved sweeps and f32), solids.
 const SOLID_VOLUME_BAND: f64 = 0.05;
+/// The same for solids at one sweep a substep.
+const SOLID_VOLUME_BAND_ONE_SWEEP: f64 = 0.10;
 /// The same for sacs (one global constraint, resolved in a sweep or two).
 const SAC_VOLUME_BAND: f64 = 0.01;
 /// Frames each case of property 4 runs.
@@ -1492,6 +1494,21 @@ fn run_volume(
     seed: u64,
     band: f64,
 ) -> Result<bool, TestCaseError> {
+    volume_excess(shape, m, s, c, a_max, seed, Some(band)).map(|e| e.is_some())
+}
+
+/// The body of [`run_volume`]: the largest `|V / V0 − 1| − 6 p c` over the frames
+/// (`None` when the builder refused the case); with `band`, fails on the first frame
+/// past `band + 6 p c`.
+fn volume_excess(
+    shape: &Shape,
+    m: &Material,
+    s: SolverSettings,
+    c: f32,
+    a_max: f32,
+    seed: u64,
+    band: Option<f64>,
+) -> Result<Option<f64>, TestCaseError> {
     let solid = matches!(shape, Shape::Box { .. } | Shape::Liver { .. });
     let limit = m
         .strain_limit
@@ -1509,7 +1526,7 @@ fn run_volume(
     };
     let build = |m: &Material| body_builder(shape, m, s, solid);
     let Some((mut world, m, _)) = stable_world(&build, &m, 1.0, false) else {
-        return Ok(false);
+        return Ok(None);
     };
     let a_max = a_max.min(LOAD_RESOLUTION * shortest_edge(&world) / s.substep_dt().powi(2));
     let x = f64_positions(&world.nodes().rest_positions);
@@ -1539,16 +1556,20 @@ fn run_volume(
             .map_err(|e| TestCaseError::fail(e.to_string()))?;
     }
     let elastic = 6.0 * load / area * f64::from(c);
-    let allowed = band + elastic;
+    let mut excess = f64::NEG_INFINITY;
     for f in 0..VOLUME_FRAMES {
         world.step();
         let r = world.volume_ratio(0);
-        prop_assert!(
-            (r - 1.0).abs() <= allowed,
-            "frame {f}: volume ratio {r} (allowed 1 ± {allowed:.4}: {band} + {elastic:.2e} from the loads); material as stepped {m:?}, a_max {a_max} m/s²"
-        );
+        excess = excess.max((r - 1.0).abs() - elastic);
+        if let Some(band) = band {
+            let allowed = band + elastic;
+            prop_assert!(
+                (r - 1.0).abs() <= allowed,
+                "frame {f}: volume ratio {r} (allowed 1 ± {allowed:.4}: {band} + {elastic:.2e} from the loads); material as stepped {m:?}, a_max {a_max} m/s²"
+            );
+        }
     }
-    Ok(true)
+    Ok(Some(excess))
 }
 
 /// **Property 4a: a loaded solid keeps its volume.** A box or liver (lowest fifth
@@ -1558,15 +1579,19 @@ fn run_volume(
 /// stability bound; every dynamic node loaded with `m_i a_i − F̄`, `a_i` uniform in
 /// `[−a, a]³`, `a` up to 50 m/s², cut so that `a Δt² ≤ 0.1` of the shortest edge (a
 /// load the substep resolves), `F̄` the mean so that the loads have no net force.
-/// For 30 frames `|V / V0 − 1| ≤ 0.05 + 6 p c`, `p = Σ |F_i| / A` over the surface
-/// area `A`.
+/// For 30 frames `|V / V0 − 1| ≤ 0.05 + 6 p c` (`0.10 + 6 p c` at one sweep a
+/// substep), `p = Σ |F_i| / A` over the surface area `A`.
 ///
 /// Why: `6 p c` is the elastic response — a pressure of the loads' scale over the
 /// bulk modulus (for a cube `6 Σ|F| / A = ϱ a L`, the hydrostatic pressure of the
 /// load at the base, twice its mean), doubled for the overshoot of a suddenly
-/// applied load. 0.05 is left to the solver: XPBD's Gauss–Seidel sweeps resolve
-/// stiff tets only in part; measured over 3000 cases, the worst excess over `6 p c`
-/// was 3.1 % at 1 sweep, 2.6 % at 2 to 3, under 1.5 % from 5 sweeps on. What breaks
+/// applied load. 0.05 (0.10 at one sweep a substep) is left to the solver: XPBD's
+/// Gauss–Seidel sweeps resolve stiff tets only in part; measured over 12 000 cases
+/// of the fixed seed ([`volume_excess_by_sweeps`]), the worst excess over `6 p c` was
+/// 5.42 % at 1 sweep (718 cases), 2.63 % at 2 to 3 (1516), 2.01 % from 4 on (9766);
+/// CI's fresh seed 33 found 5.9 % at 1 sweep. (Before the tet repair was suspended
+/// under loads, a fresh seed found a liver the repair collapsed to 0.27 of its
+/// volume: [`loaded_liver_is_not_repaired_into_a_collapse`].) What breaks
 /// it: without the volume constraints it fails at once (5 % lost in the first
 /// frame of the first case); without the hard strain limits soft meshes tangle
 /// under such loads and no band holds (up to 165 times the rest volume with
@@ -1584,7 +1609,14 @@ fn prop_solid_keeps_its_volume() {
             0.0f32..50.0,
             any::<u64>(),
         ),
-        |(shape, m, s, c, a, seed)| run_volume(&shape, &m, s, c, a, seed, SOLID_VOLUME_BAND),
+        |(shape, m, s, c, a, seed)| {
+            let band = if s.iterations == 1 {
+                SOLID_VOLUME_BAND_ONE_SWEEP
+            } else {
+                SOLID_VOLUME_BAND
+            };
+            run_volume(&shape, &m, s, c, a, seed, band)
+        },
     );
 }
 
@@ -1593,7 +1625,7 @@ fn prop_solid_keeps_its_volume() {
 /// `c = 1e-7` to `1e-5` 1/Pa, no constraint damping) and hard strain limits as in
 /// 4a, loaded the same way (no net force): `|V / V0 − 1| ≤ 0.01 + 6 p c` for 30
 /// frames. The single global constraint is resolved in a sweep or two (measured
-/// worst over 3000 cases: 0.44 % beyond `6 p c`, at 1 sweep), so the band left to
+/// worst over 12 000 cases: 0.71 % beyond `6 p c` at 1 sweep, 0.06 % from 2 on), so the band left to
 /// the solver is smaller than for tets. The loads have no net force because a sac
 /// that drifts metres from the origin loses its volume to f32 rounding (the
 /// ignored `sac_away_from_origin_stays_at_rest`); without the volume constraint
@@ -1612,6 +1644,62 @@ fn prop_sac_keeps_its_volume() {
         ),
         |(shape, m, s, c, a, seed)| run_volume(&shape, &m, s, c, a, seed, SAC_VOLUME_BAND),
     );
+}
+
+/// The measurement behind property 4's bands: the worst excess `|V / V0 − 1| − 6 p c`
+/// over `VISCERA_PROPTEST_CASES` (default 3000) cases of each property's family,
+/// grouped by sweeps per substep (1, 2–3, 4 and more). Ignored (about a minute in
+/// release): `cargo test --release -p viscera-tests --test properties
+/// volume_excess_by_sweeps -- --ignored --nocapture`.
+#[test]
+#[ignore = "measurement (about a minute in release)"]
+fn volume_excess_by_sweeps() {
+    use proptest::strategy::ValueTree;
+    let n = std::env::var("VISCERA_PROPTEST_CASES")
+        .ok()
+        .and_then(|s| s.trim().parse().ok())
+        .unwrap_or(3000usize);
+    for (name, solid) in [("4a solids", true), ("4b sacs", false)] {
+        let mut runner = TestRunner::new(config());
+        let shapes = if solid {
+            solid_shape().boxed()
+        } else {
+            hollow_shape().boxed()
+        };
+        let strategy = (
+            shapes,
+            material(),
+            settings(),
+            log_uniform(1e-7, 1e-5),
+            0.0f32..50.0,
+            any::<u64>(),
+        );
+        let mut worst: [(f64, String); 3] =
+            std::array::from_fn(|_| (f64::NEG_INFINITY, String::new()));
+        let mut ran = [0usize; 3];
+        for _ in 0..n {
+            let (shape, m, s, c, a, seed) = strategy.new_tree(&mut runner).unwrap().current();
+            let bucket = match s.iterations {
+                1 => 0,
+                2 | 3 => 1,
+                _ => 2,
+            };
+            if let Ok(Some(e)) = volume_excess(&shape, &m, s, c, a, seed, None) {
+                ran[bucket] += 1;
+                if e > worst[bucket].0 {
+                    worst[bucket] = (e, format!("{shape:?}, {} substeps", s.substeps));
+                }
+            }
+        }
+        for (b, label) in ["1 sweep", "2-3 sweeps", "4+ sweeps"].iter().enumerate() {
+            println!(
+                "{name}, {label}: {} cases, worst excess {:.3} % ({})",
+                ran[b],
+                100.0 * worst[b].0,
+                worst[b].1
+            );
+        }
+    }
 }
 
 // ---------------------------------------------------------------------------------
@@ -2472,4 +2560,61 @@ fn compliant_volumes_converge_in_substeps() {
         "128 and 1024 substeps end {:.2} mm apart",
         d * 1e3
     );
+}
+
+/// Property 4a's case from CI's fresh seed 12764558410533: a 142-node liver of soft
+/// springs (softened to `k1` 475 N/m³, `k2` 0.48 N/m) and stiff tets (6.5 MPa) under
+/// random loads up to 17.9 m/s², 3 substeps of one sweep. A tet inverted by the loads
+/// at frame 4; the tet repair, acting against them, spread to 359 of 378 tets and the
+/// liver fell to 0.27 of its volume at 13 m/s, no fault reported. The repair is now
+/// suspended under loads (docs/model.md, "Recovery from inversion"): the volume stays
+/// in the property's band.
+#[test]
+fn loaded_liver_is_not_repaired_into_a_collapse() {
+    let m = Material {
+        density: 500.0,
+        thickness: 0.0005,
+        springs: true,
+        k1: 1000.0001,
+        k2: 1.0,
+        b1: 0.032864396,
+        b0: 0.00845977,
+        maxwell_stiffness: 0.0,
+        maxwell_viscosity: 1.0,
+        strain_limit: Some(StrainLimit {
+            max_stretch: 0.72215194,
+            max_compression: 0.05,
+            compliance: 0.01,
+        }),
+        volume_compliance: None,
+        pressure: 1.0,
+        constraint_damping: 1.0,
+    };
+    let s = SolverSettings {
+        frame_dt: 0.017718319,
+        substeps: 3,
+        iterations: 1,
+        gravity: Vec3::ZERO,
+        dashpot: Dashpot::Auto,
+        kernels: Kernels::Scalar,
+        spring_mode: SpringMode::Explicit,
+        ..SolverSettings::default()
+    };
+    let shape = Shape::Liver { nodes: 142 };
+    let excess = volume_excess(
+        &shape,
+        &m,
+        s,
+        1.5434443e-7,
+        46.313477,
+        3181632879690396432,
+        None,
+    )
+    .expect("runs")
+    .expect("built");
+    println!(
+        "largest |V/V0 - 1| beyond the loads' 6 p c: {:.3} %",
+        100.0 * excess
+    );
+    assert!(excess <= SOLID_VOLUME_BAND, "excess {excess}");
 }

@@ -27,9 +27,12 @@
 //! would be bent again by its still-moving neighbours, with nothing to restore it:
 //! the cubic law has no stiffness at rest). Tets that never invert are never touched.
 //! The repair is suspended in a frame where the island has contact candidates (a tool
-//! or another body pressing it): there a tet is inverted by what presses it, and
-//! moving its corners onto the rest shape throws them through it (a grasper swept
-//! through the liver at 10 m/s turned the gallbladder beside it inside out).
+//! or another body pressing it) or carries loads on its nodes: there a tet is
+//! inverted by what presses it, and moving its corners onto the rest shape throws
+//! them through it (a grasper swept through the liver at 10 m/s turned the
+//! gallbladder beside it inside out; random loads on a liver of soft springs spread
+//! the repair to 359 of its 378 tets and collapsed it to 0.27 of its volume,
+//! docs/model.md).
 
 use super::sweep::{with_lanes, Kernels, Solver};
 use super::SubstepCtx;

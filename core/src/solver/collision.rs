@@ -15,7 +15,8 @@ impl System {
     /// joins and the contacts' preparation (all timed into
     /// [`System::collision_seconds`], which starts the frame at zero), then which
     /// islands have contact candidates this frame (the tet repair is suspended
-    /// there, and the energy check ends their quiet stretch).
+    /// there, and the energy check ends their quiet stretch) and which carry loads
+    /// (the repair is suspended there too).
     pub(super) fn collide(&mut self, frame_dt: f32) {
         self.collision_seconds = 0.0;
         if self.plan.contacts {
@@ -41,8 +42,13 @@ impl System {
                 }
             }
         }
+        let forces = &self.nodes.external_forces;
+        let loaded = self.plan.external_forces;
         for (isl, &c) in self.islands.iter_mut().zip(&self.in_contact) {
-            isl.tet_volumes.repair_suspended = c;
+            // Pressed by a contact, or by loads on its nodes (see the tet repair's
+            // docs: a tet held inverted by what presses it is not repaired).
+            let pressed = loaded && forces[isl.nodes()].iter().any(|f| *f != glam::Vec3::ZERO);
+            isl.tet_volumes.repair_suspended = c || pressed;
         }
     }
 
