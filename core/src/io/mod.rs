@@ -94,6 +94,8 @@ pub mod stl;
 pub mod tetgen;
 mod text;
 pub mod vtk;
+pub mod vtk_xml;
+mod split;
 pub mod write;
 
 pub use gmsh::parse_gmsh;
@@ -102,6 +104,7 @@ pub use obj::parse_obj;
 pub use stl::parse_stl;
 pub use tetgen::{parse_tetgen, TetGenFile};
 pub use vtk::parse_vtk;
+pub use vtk_xml::{parse_vtp, parse_vtu};
 pub use write::{
     save_mesh, write_gmsh22, write_obj, write_stl_ascii, write_stl_binary, write_tetgen,
     write_tetgen_ele, write_tetgen_face, write_tetgen_node, write_vtk_unstructured,
