@@ -104,7 +104,7 @@ pub use obj::parse_obj;
 pub use stl::parse_stl;
 pub use tetgen::{parse_tetgen, TetGenFile};
 pub use vtk::parse_vtk;
-pub use vtk_xml::{parse_vtp, parse_vtu};
+pub use vtk_xml::{parse_vtp, parse_vtu, write_vtp, write_vtu, VtkXmlEncoding};
 pub use write::{
     save_mesh, write_gmsh22, write_obj, write_stl_ascii, write_stl_binary, write_tetgen,
     write_tetgen_ele, write_tetgen_face, write_tetgen_node, write_vtk_unstructured,
@@ -124,6 +124,10 @@ pub enum MeshFormat {
     TetGen,
     /// VTK legacy `.vtk`: unstructured grid or polydata, ASCII or binary.
     VtkLegacy,
+    /// VTK XML unstructured grid `.vtu`.
+    Vtu,
+    /// VTK XML polydata `.vtp`.
+    Vtp,
     /// Wavefront `.obj` surface.
     Obj,
     /// STL surface, ASCII or binary.
@@ -131,8 +135,8 @@ pub enum MeshFormat {
 }
 
 impl MeshFormat {
-    /// The format a path's extension names (`msh`, `node`/`ele`/`face`, `vtk`, `obj`,
-    /// `stl`; case-insensitive), or `None`.
+    /// The format a path's extension names (`msh`, `node`/`ele`/`face`, `vtk`, `vtu`,
+    /// `vtp`, `obj`, `stl`; case-insensitive), or `None`.
     #[must_use]
     pub fn from_path(path: &Path) -> Option<Self> {
         let ext = path.extension()?.to_str()?.to_ascii_lowercase();
@@ -140,6 +144,8 @@ impl MeshFormat {
             "msh" => Self::Gmsh,
             "node" | "ele" | "face" => Self::TetGen,
             "vtk" => Self::VtkLegacy,
+            "vtu" => Self::Vtu,
+            "vtp" => Self::Vtp,
             "obj" => Self::Obj,
             "stl" => Self::Stl,
             _ => return None,
@@ -275,7 +281,7 @@ impl std::error::Error for MeshError {}
 ///
 /// # Errors
 /// The reader's [`MeshError`] (see [`parse_gmsh`], [`parse_tetgen`], [`parse_vtk`],
-/// [`parse_obj`], [`parse_stl`]).
+/// [`parse_vtu`], [`parse_vtp`], [`parse_obj`], [`parse_stl`]).
 pub fn parse_mesh(
     bytes: &[u8],
     format: MeshFormat,
@@ -285,6 +291,8 @@ pub fn parse_mesh(
         MeshFormat::Gmsh => parse_gmsh(bytes, opts),
         MeshFormat::TetGen => parse_tetgen(bytes, None, None, opts),
         MeshFormat::VtkLegacy => parse_vtk(bytes, opts),
+        MeshFormat::Vtu => parse_vtu(bytes, opts),
+        MeshFormat::Vtp => parse_vtp(bytes, opts),
         MeshFormat::Obj => parse_obj(bytes, opts),
         MeshFormat::Stl => parse_stl(bytes, opts),
     }
@@ -323,7 +331,7 @@ pub fn load_mesh(path: &Path, opts: &ImportOptions) -> Result<MeshFile, MeshErro
     let Some(format) = MeshFormat::from_path(path) else {
         return Err(MeshError::new(
             Location::File,
-            "unknown mesh extension (expected .msh, .node, .ele, .face, .vtk, .obj or .stl)",
+            "unknown mesh extension (expected .msh, .node, .ele, .face, .vtk, .vtu, .vtp, .obj or .stl)",
         )
         .in_file(path));
     };

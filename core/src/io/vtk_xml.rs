@@ -54,12 +54,14 @@
 use super::build::MeshBuilder;
 use super::split::{split_cell, split_quad, vtk_wedge, Shape};
 use super::text::{err, show, Result};
+use super::write::check;
 use super::{ImportOptions, Location, MeshError, MeshFile};
+use crate::geometry::{TetMesh, TriMesh};
 use base64::Engine;
 use glam::Vec3;
 use quick_xml::events::{BytesStart, Event};
 use std::borrow::Cow;
-use std::io::Read;
+use std::io::{self, Read, Write};
 
 /// Reads a VTK XML unstructured grid (`.vtu`; see the [module docs](self)).
 ///
@@ -1112,4 +1114,226 @@ pub(crate) fn vtk_type_name(t: i128) -> Cow<'static, str> {
         42 => "polyhedron",
         _ => return Cow::Owned(format!("vtk_type{t}")),
     })
+}
+
+/// How [`write_vtu`] and [`write_vtp`] encode their data arrays.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum VtkXmlEncoding {
+    /// `format="ascii"`: numbers as text (points as the shortest decimal that reads
+    /// back to the same `f32`).
+    Ascii,
+    /// `format="binary"`: base64 inline, uncompressed.
+    Binary,
+    /// `format="binary"` with `compressor="vtkZLibDataCompressor"` (blocks of 32 KiB).
+    BinaryZlib,
+    /// `format="appended"`: raw bytes in `<AppendedData encoding="raw">`, uncompressed.
+    Appended,
+    /// Raw appended data, zlib-compressed.
+    AppendedZlib,
+}
+
+impl VtkXmlEncoding {
+    fn zlib(self) -> bool {
+        matches!(self, Self::BinaryZlib | Self::AppendedZlib)
+    }
+}
+
+/// An array to write: its name, VTK type, components and little-endian bytes (or
+/// text values for ASCII).
+struct Out {
+    name: &'static str,
+    ty: &'static str,
+    components: usize,
+    bytes: Vec<u8>,
+    text: String,
+}
+
+/// Block size of compressed data.
+const BLOCK: usize = 1 << 15;
+
+/// The header (UInt64) and data of one array, raw.
+fn packed(bytes: &[u8], zlib: bool) -> io::Result<(Vec<u8>, Vec<u8>)> {
+    if !zlib {
+        return Ok(((bytes.len() as u64).to_le_bytes().to_vec(), bytes.to_vec()));
+    }
+    let blocks: Vec<&[u8]> = if bytes.is_empty() {
+        Vec::new()
+    } else {
+        bytes.chunks(BLOCK).collect()
+    };
+    let mut head: Vec<u64> = vec![
+        blocks.len() as u64,
+        BLOCK as u64,
+        blocks.last().map_or(0, |b| b.len() as u64),
+    ];
+    let mut data = Vec::new();
+    for b in &blocks {
+        let mut z = flate2::write::ZlibEncoder::new(Vec::new(), flate2::Compression::default());
+        z.write_all(b)?;
+        let c = z.finish()?;
+        head.push(c.len() as u64);
+        data.extend_from_slice(&c);
+    }
+    Ok((head.iter().flat_map(|h| h.to_le_bytes()).collect(), data))
+}
+
+fn write_xml<W: Write>(
+    w: &mut W,
+    kind: Kind,
+    points: &[Vec3],
+    cells: &[&[u32]],
+    types: Option<&[u8]>,
+    enc: VtkXmlEncoding,
+) -> io::Result<()> {
+    let ascii = enc == VtkXmlEncoding::Ascii;
+    let coords: Vec<f32> = points.iter().flat_map(|p| p.to_array()).collect();
+    let mut conn = Vec::new();
+    let mut offsets = Vec::new();
+    for c in cells {
+        conn.extend(c.iter().map(|&i| i64::from(i)));
+        offsets.push(conn.len() as i64);
+    }
+    let text_of = |v: &mut dyn Iterator<Item = String>| -> String {
+        if ascii {
+            v.collect::<Vec<_>>().join(" ")
+        } else {
+            String::new()
+        }
+    };
+    let mk_i64 = |name, v: &[i64]| Out {
+        name,
+        ty: "Int64",
+        components: 1,
+        bytes: v.iter().flat_map(|x| x.to_le_bytes()).collect(),
+        text: text_of(&mut v.iter().map(i64::to_string)),
+    };
+    let mut arrays = vec![Out {
+        name: "Points",
+        ty: "Float32",
+        components: 3,
+        bytes: coords.iter().flat_map(|x| x.to_le_bytes()).collect(),
+        text: text_of(&mut coords.iter().map(|x| format!("{x:?}"))),
+    }];
+    arrays.push(mk_i64("connectivity", &conn));
+    arrays.push(mk_i64("offsets", &offsets));
+    if let Some(t) = types {
+        arrays.push(Out {
+            name: "types",
+            ty: "UInt8",
+            components: 1,
+            bytes: t.to_vec(),
+            text: text_of(&mut t.iter().map(u8::to_string)),
+        });
+    }
+    let (root, section, count) = match kind {
+        Kind::Grid => ("UnstructuredGrid", "Cells", "NumberOfCells"),
+        Kind::Poly => ("PolyData", "Polys", "NumberOfPolys"),
+    };
+    let compressor = if enc.zlib() {
+        " compressor=\"vtkZLibDataCompressor\""
+    } else {
+        ""
+    };
+    writeln!(w, "<?xml version=\"1.0\"?>")?;
+    writeln!(
+        w,
+        "<VTKFile type=\"{root}\" version=\"1.0\" byte_order=\"LittleEndian\" \
+         header_type=\"UInt64\"{compressor}>"
+    )?;
+    writeln!(w, "<{root}>")?;
+    writeln!(
+        w,
+        "<Piece NumberOfPoints=\"{}\" {count}=\"{}\">",
+        points.len(),
+        cells.len()
+    )?;
+    let mut appended = Vec::new();
+    for (k, a) in arrays.iter().enumerate() {
+        if k == 0 {
+            writeln!(w, "<Points>")?;
+        } else if k == 1 {
+            writeln!(w, "<{section}>")?;
+        }
+        let head = format!(
+            "<DataArray type=\"{}\" Name=\"{}\" NumberOfComponents=\"{}\"",
+            a.ty, a.name, a.components
+        );
+        match enc {
+            VtkXmlEncoding::Ascii => {
+                writeln!(w, "{head} format=\"ascii\">\n{}\n</DataArray>", a.text)?;
+            }
+            VtkXmlEncoding::Binary | VtkXmlEncoding::BinaryZlib => {
+                let (h, d) = packed(&a.bytes, enc.zlib())?;
+                let b64 = &base64::engine::general_purpose::STANDARD;
+                let body = if enc.zlib() {
+                    b64.encode(&h) + &b64.encode(&d)
+                } else {
+                    b64.encode([h, d].concat())
+                };
+                writeln!(w, "{head} format=\"binary\">\n{body}\n</DataArray>")?;
+            }
+            VtkXmlEncoding::Appended | VtkXmlEncoding::AppendedZlib => {
+                writeln!(
+                    w,
+                    "{head} format=\"appended\" offset=\"{}\"/>",
+                    appended.len()
+                )?;
+                let (h, d) = packed(&a.bytes, enc.zlib())?;
+                appended.extend_from_slice(&h);
+                appended.extend_from_slice(&d);
+            }
+        }
+        if k == 0 {
+            writeln!(w, "</Points>")?;
+        }
+    }
+    writeln!(w, "</{section}>")?;
+    writeln!(w, "</Piece>")?;
+    writeln!(w, "</{root}>")?;
+    if matches!(enc, VtkXmlEncoding::Appended | VtkXmlEncoding::AppendedZlib) {
+        write!(w, "<AppendedData encoding=\"raw\">\n_")?;
+        w.write_all(&appended)?;
+        writeln!(w, "\n</AppendedData>")?;
+    }
+    writeln!(w, "</VTKFile>")
+}
+
+/// Writes a tet mesh as a VTK XML unstructured grid (`.vtu`: `Float32` points,
+/// `Int64` connectivity and offsets, `UInt8` types 10) in encoding `enc`, with
+/// a `UInt64` header type. What it writes reads back exactly with [`parse_vtu`].
+///
+/// # Errors
+/// An index out of range or a non-finite position ([`io::ErrorKind::InvalidInput`],
+/// before anything is written), or any error of `w`.
+pub fn write_vtu<W: Write>(w: &mut W, mesh: &TetMesh, enc: VtkXmlEncoding) -> io::Result<()> {
+    check(&mesh.positions, &mesh.tets, "tet")?;
+    let cells: Vec<&[u32]> = mesh.tets.iter().map(<[u32; 4]>::as_slice).collect();
+    let types = vec![10u8; cells.len()];
+    write_xml(w, Kind::Grid, &mesh.positions, &cells, Some(&types), enc)
+}
+
+/// Writes triangles as a VTK XML unstructured grid of type-5 cells (what
+/// [`save_mesh`](super::save_mesh) writes to a `.vtu` without tets).
+pub(super) fn write_vtu_triangles<W: Write>(
+    w: &mut W,
+    mesh: &TriMesh,
+    enc: VtkXmlEncoding,
+) -> io::Result<()> {
+    check(&mesh.positions, &mesh.triangles, "triangle")?;
+    let cells: Vec<&[u32]> = mesh.triangles.iter().map(<[u32; 3]>::as_slice).collect();
+    let types = vec![5u8; cells.len()];
+    write_xml(w, Kind::Grid, &mesh.positions, &cells, Some(&types), enc)
+}
+
+/// Writes a triangle surface as VTK XML polydata (`.vtp`: `Float32` points, the
+/// triangles as `<Polys>`) in encoding `enc`. What it writes reads back exactly with
+/// [`parse_vtp`].
+///
+/// # Errors
+/// An index out of range or a non-finite position ([`io::ErrorKind::InvalidInput`],
+/// before anything is written), or any error of `w`.
+pub fn write_vtp<W: Write>(w: &mut W, mesh: &TriMesh, enc: VtkXmlEncoding) -> io::Result<()> {
+    check(&mesh.positions, &mesh.triangles, "triangle")?;
+    let cells: Vec<&[u32]> = mesh.triangles.iter().map(<[u32; 3]>::as_slice).collect();
+    write_xml(w, Kind::Poly, &mesh.positions, &cells, None, enc)
 }

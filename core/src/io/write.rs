@@ -42,12 +42,12 @@ impl fmt::Display for Point {
     }
 }
 
-fn invalid(msg: String) -> io::Error {
+pub(super) fn invalid(msg: String) -> io::Error {
     io::Error::new(io::ErrorKind::InvalidInput, msg)
 }
 
 /// Checks that every position is finite and every index of `elements` is in range.
-fn check<const N: usize>(positions: &[Vec3], elements: &[[u32; N]], kind: &str) -> io::Result<()> {
+pub(super) fn check<const N: usize>(positions: &[Vec3], elements: &[[u32; N]], kind: &str) -> io::Result<()> {
     if let Some(i) = positions.iter().position(|p| !p.is_finite()) {
         return Err(invalid(format!("node {i} has a non-finite position")));
     }
@@ -316,6 +316,8 @@ pub fn write_stl_binary<W: Write>(w: &mut W, mesh: &TriMesh) -> io::Result<()> {
 /// - `.msh` (Gmsh 2.2): the tets, if given, and the surface triangles;
 /// - `.vtk`: the tets as an unstructured grid if given, otherwise the surface as
 ///   polydata;
+/// - `.vtu` (VTK XML, base64 with zlib): the tets if given, otherwise the surface
+///   triangles as cells; `.vtp`: the surface as polydata;
 /// - `.node`, `.ele` or `.face` (TetGen, `tets` required): `.node` and `.ele` beside
 ///   `path`, and `.face` with the surface triangles if there are any;
 /// - `.obj`, `.stl` (binary): the surface.
@@ -331,7 +333,7 @@ pub fn write_stl_binary<W: Write>(w: &mut W, mesh: &TriMesh) -> io::Result<()> {
 pub fn save_mesh(path: &Path, tets: Option<&TetMesh>, surface: &TriMesh) -> io::Result<()> {
     let format = MeshFormat::from_path(path).ok_or_else(|| {
         invalid(format!(
-            "{}: unknown mesh extension (expected .msh, .node, .vtk, .obj or .stl)",
+            "{}: unknown mesh extension (expected .msh, .node, .vtk, .vtu, .vtp, .obj or .stl)",
             path.display()
         ))
     })?;
@@ -374,6 +376,11 @@ pub fn save_mesh(path: &Path, tets: Option<&TetMesh>, surface: &TriMesh) -> io::
         )?,
         (MeshFormat::VtkLegacy, Some(t)) => write_vtk_unstructured(&mut w, t)?,
         (MeshFormat::VtkLegacy, None) => write_vtk_polydata(&mut w, surface)?,
+        (MeshFormat::Vtu, Some(t)) => super::write_vtu(&mut w, t, super::VtkXmlEncoding::BinaryZlib)?,
+        (MeshFormat::Vtu, None) => {
+            super::vtk_xml::write_vtu_triangles(&mut w, surface, super::VtkXmlEncoding::BinaryZlib)?;
+        }
+        (MeshFormat::Vtp, _) => super::write_vtp(&mut w, surface, super::VtkXmlEncoding::BinaryZlib)?,
         (MeshFormat::Obj, _) => write_obj(&mut w, surface)?,
         (MeshFormat::Stl, _) => write_stl_binary(&mut w, surface)?,
         (MeshFormat::TetGen, _) => {}
