@@ -231,9 +231,12 @@ fn errors_name_the_place() {
 
 /// A copy of a fixture with `from` replaced by `to` (once).
 fn edited(name: &str, from: &str, to: &str) -> Vec<u8> {
-    let text = std::fs::read_to_string(format!("{DATA}{name}")).unwrap();
-    assert!(text.contains(from), "{from} not in {name}");
-    text.replacen(from, to, 1).into_bytes()
+    let bytes = std::fs::read(format!("{DATA}{name}")).unwrap();
+    let at = bytes
+        .windows(from.len())
+        .position(|w| w == from.as_bytes())
+        .unwrap_or_else(|| panic!("{from} not in {name}"));
+    [&bytes[..at], to.as_bytes(), &bytes[at + from.len()..]].concat()
 }
 
 #[test]
@@ -254,7 +257,7 @@ fn binary_and_compressed_errors() {
     assert!(e.message.contains("bad base64"), "{e}");
     // Mismatched compressed sizes: the points' header claims another block size.
     let z = std::fs::read_to_string(format!("{DATA}tets_zlib.vtu")).unwrap();
-    let s = z.find("format=\"binary\">").unwrap() + "format=\"binary\">".len();
+    let s = z.find("format=\"binary\">\n").unwrap() + "format=\"binary\">\n".len();
     let head_end = s + z[s..].find('=').unwrap() + 2;
     let head = base64::decode_header(&z[s..head_end]);
     let mut h = head.clone();

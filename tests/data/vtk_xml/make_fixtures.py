@@ -74,8 +74,10 @@ def mixed():
     pts = np.vstack([CUBE, [[2, 0, 0], [2, 0, 1], [2, 1, 0]]])
     # 8 = (2,0,0), 9 = (2,0,1), 10 = (2,1,0)
     hexa = [[0, 1, 2, 3, 4, 5, 6, 7]]
-    # VTK wedge: base (0,1,2) wound with its normal pointing away from (3,4,5).
-    wedge = [[5, 9, 6, 1, 8, 2]]
+    # meshio's wedge is in Gmsh's order (base (0,1,2) with its normal towards
+    # (3,4,5)); meshio writes it in VTK's order (0 2 1 3 5 4: the base's normal
+    # pointing away from the top), which is what the file holds.
+    wedge = [[1, 8, 2, 5, 9, 6]]
     tet = [positive(pts, [8, 10, 2, 9])]
     return meshio.Mesh(
         pts,
