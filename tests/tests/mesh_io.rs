@@ -75,13 +75,14 @@ fn gmsh_22_mixed_elements_and_non_contiguous_ids() {
     check_invariants(&m);
     assert_eq!(m.node_ids, [40, 10, 81, 62, 21, 70, 32, 51]);
     assert_eq!(m.positions[2], Vec3::ONE);
-    assert_eq!(m.tets.len(), 5);
+    // 5 tets and a hexahedron split into 6 (both fill the cube).
+    assert_eq!(m.tets.len(), 11);
     assert_eq!(m.triangles.len(), 2);
-    assert_eq!(skipped(&m), [("hex8", 1), ("line2", 3), ("point1", 1)]);
+    assert_eq!(skipped(&m), [("line2", 3), ("point1", 1)]);
     // Element 106 is `10 21 32 51`: indices 1, 4, 6, 7.
     assert_eq!(m.tets[0], [1, 4, 6, 7]);
     let info = MeshInfo::of(&m);
-    assert!(close(info.volume, 1.0), "{}", info.volume);
+    assert!(close(info.volume, 2.0), "{}", info.volume);
     assert_eq!(info.inverted, 0);
     assert_eq!(info.unused_nodes, 0);
     assert!(!info.closed, "two triangles are not a closed surface");
@@ -158,9 +159,12 @@ fn vtk_legacy_cells_and_attributes() {
     for (i, p) in m.positions.iter().enumerate() {
         assert_eq!(*p, cube_corner(i));
     }
-    assert_eq!(m.tets.len(), 5);
-    assert_eq!(skipped(&m), [("hex8", 1), ("line2", 1), ("point1", 1)]);
-    assert!(close(MeshInfo::of(&m).volume, 1.0));
+    // 5 tets and a hexahedron split into 6 positive ones (both fill the cube).
+    assert_eq!(m.tets.len(), 11);
+    assert_eq!(skipped(&m), [("line2", 1), ("point1", 1)]);
+    let info = MeshInfo::of(&m);
+    assert!(close(info.volume, 2.0));
+    assert_eq!(info.inverted, 0);
 }
 
 #[test]
@@ -226,7 +230,7 @@ fn vtk_binary_both_layouts() {
     assert!(close(MeshInfo::of(&m).volume, 1.0));
     let ascii = load("cube_legacy.vtk");
     assert_eq!(m.positions, ascii.positions);
-    assert_eq!(m.tets, ascii.tets);
+    assert_eq!(m.tets, ascii.tets[..5]);
 
     // VTK 5.1: float points, int64 offsets and connectivity, one tet.
     let mut f =
@@ -365,8 +369,8 @@ fn mesh_info_display() {
     let text = MeshInfo::of(&load("cube_mixed_v22.msh")).to_string();
     for needle in [
         "nodes:      8",
-        "tets:       5",
-        "1 hex8, 3 line2, 1 point1",
+        "tets:       11",
+        "3 line2, 1 point1",
         "not closed",
     ] {
         assert!(text.contains(needle), "{text}");

@@ -21,7 +21,10 @@ fn read(name: &str) -> MeshFile {
 
 fn assert_all_positive(m: &MeshFile) {
     for t in &m.tets {
-        assert!(tets_volume(&m.positions, &[*t]) > 0.0, "tet {t:?} not positive");
+        assert!(
+            tets_volume(&m.positions, &[*t]) > 0.0,
+            "tet {t:?} not positive"
+        );
     }
 }
 
@@ -33,7 +36,10 @@ fn hex_cube_splits_into_48_positive_tets_of_volume_1() {
         assert_eq!(m.tets.len(), 48, "{form}");
         assert!(m.triangles.is_empty() && m.skipped.is_empty(), "{form}");
         assert_all_positive(&m);
-        assert!((tets_volume(&m.positions, &m.tets) - 1.0).abs() < 1e-9, "{form}");
+        assert!(
+            (tets_volume(&m.positions, &m.tets) - 1.0).abs() < 1e-9,
+            "{form}"
+        );
         // Point 13 is the centre (i = j = k = 1 in steps of 1/2).
         assert_eq!(m.positions[13], Vec3::splat(0.5), "{form}");
         // Conforming: the boundary of the split is the cube's 6 faces as 2 triangles
@@ -100,7 +106,11 @@ fn octahedron_surfaces_vtu_and_vtp() {
             assert_eq!(m.positions[0], Vec3::X, "{file}");
             let info = MeshInfo::of(&m);
             assert!(info.closed, "{file}");
-            assert!((info.volume - sign * 4.0 / 3.0).abs() < 1e-6, "{file}: {}", info.volume);
+            assert!(
+                (info.volume - sign * 4.0 / 3.0).abs() < 1e-6,
+                "{file}: {}",
+                info.volume
+            );
         }
     }
 }
@@ -135,12 +145,14 @@ fn writer_output_reads_back_exactly_in_every_encoding() {
     for enc in ENCODINGS {
         let mut buf = Vec::new();
         write_vtu(&mut buf, &tets, enc).unwrap();
-        let m = parse_vtu(&buf, &ImportOptions::default()).unwrap_or_else(|e| panic!("{enc:?}: {e}"));
+        let m =
+            parse_vtu(&buf, &ImportOptions::default()).unwrap_or_else(|e| panic!("{enc:?}: {e}"));
         assert_eq!(m.positions, tets.positions, "{enc:?}");
         assert_eq!(m.tets, tets.tets, "{enc:?}");
         let mut buf = Vec::new();
         write_vtp(&mut buf, &surface, enc).unwrap();
-        let m = parse_vtp(&buf, &ImportOptions::default()).unwrap_or_else(|e| panic!("{enc:?}: {e}"));
+        let m =
+            parse_vtp(&buf, &ImportOptions::default()).unwrap_or_else(|e| panic!("{enc:?}: {e}"));
         assert_eq!(m.positions, surface.positions, "{enc:?}");
         assert_eq!(m.triangles, surface.triangles, "{enc:?}");
     }
@@ -182,48 +194,85 @@ fn grid(points: &str, conn: &str, offsets: &str, types: &str, n: usize) -> Strin
 
 const PTS: &str = "<DataArray type=\"Float32\" NumberOfComponents=\"3\" format=\"ascii\">\
                    0 0 0 1 0 0 0 1 0 0 0 1</DataArray>";
-const CONN: &str = "<DataArray type=\"Int32\" Name=\"connectivity\" format=\"ascii\">0 1 2 3</DataArray>";
+const CONN: &str =
+    "<DataArray type=\"Int32\" Name=\"connectivity\" format=\"ascii\">0 1 2 3</DataArray>";
 const OFFS: &str = "<DataArray type=\"Int32\" Name=\"offsets\" format=\"ascii\">4</DataArray>";
 const TYPES: &str = "<DataArray type=\"UInt8\" Name=\"types\" format=\"ascii\">10</DataArray>";
 
 #[test]
 fn a_minimal_ascii_grid_reads() {
-    let m = parse_vtu(grid(PTS, CONN, OFFS, TYPES, 1).as_bytes(), &ImportOptions::default()).unwrap();
+    let m = parse_vtu(
+        grid(PTS, CONN, OFFS, TYPES, 1).as_bytes(),
+        &ImportOptions::default(),
+    )
+    .unwrap();
     assert_eq!(m.tets, vec![[0, 1, 2, 3]]);
 }
 
 #[test]
 fn errors_name_the_place() {
     // Index past the points.
-    let e = vtu_err(&grid(PTS, &CONN.replace("0 1 2 3", "0 1 2 12"), OFFS, TYPES, 1));
+    let e = vtu_err(&grid(
+        PTS,
+        &CONN.replace("0 1 2 3", "0 1 2 12"),
+        OFFS,
+        TYPES,
+        1,
+    ));
     assert_eq!(e.location, Location::Line(8));
     assert!(
-        e.message.contains("<DataArray Name=\"connectivity\">: value 12 at index 3 is past the 4 points"),
+        e.message.contains(
+            "<DataArray Name=\"connectivity\">: value 12 at index 3 is past the 4 points"
+        ),
         "{e}"
     );
     // Unknown data type.
-    let e = vtu_err(&grid(&PTS.replace("Float32", "Float16"), CONN, OFFS, TYPES, 1));
+    let e = vtu_err(&grid(
+        &PTS.replace("Float32", "Float16"),
+        CONN,
+        OFFS,
+        TYPES,
+        1,
+    ));
     assert_eq!(e.location, Location::Line(5));
     assert!(e.message.contains("type=`Float16`"), "{e}");
     // Wrong number of components.
     let e = vtu_err(&grid(&PTS.replace("\"3\"", "\"2\""), CONN, OFFS, TYPES, 1));
-    assert!(e.message.contains("NumberOfComponents=2, points need 3"), "{e}");
+    assert!(
+        e.message.contains("NumberOfComponents=2, points need 3"),
+        "{e}"
+    );
     // Offsets out of order / past the connectivity.
     let e = vtu_err(&grid(PTS, CONN, &OFFS.replace(">4<", ">9<"), TYPES, 1));
     assert!(e.message.contains("connectivity"), "{e}");
-    let e = vtu_err(&grid(PTS, CONN, &OFFS.replace(">4<", ">4 2<"), &TYPES.replace(">10<", ">10 10<"), 2));
+    let e = vtu_err(&grid(
+        PTS,
+        CONN,
+        &OFFS.replace(">4<", ">4 2<"),
+        &TYPES.replace(">10<", ">10 10<"),
+        2,
+    ));
     assert!(e.message.contains("offset 2 at index 1 is below"), "{e}");
     // A tet with the wrong point count.
     let e = vtu_err(&grid(PTS, CONN, &OFFS.replace(">4<", ">3<"), TYPES, 1));
     assert!(e.message.contains("connectivity"), "{e}");
     // Not a number.
-    let e = vtu_err(&grid(&PTS.replace("0 0 1<", "0 0 x<"), CONN, OFFS, TYPES, 1));
+    let e = vtu_err(&grid(
+        &PTS.replace("0 0 1<", "0 0 x<"),
+        CONN,
+        OFFS,
+        TYPES,
+        1,
+    ));
     assert!(e.message.contains("value 11 is `x`"), "{e}");
     // Wrong root type, malformed XML, empty input.
-    assert!(parse_vtp(grid(PTS, CONN, OFFS, TYPES, 1).as_bytes(), &ImportOptions::default())
-        .unwrap_err()
-        .message
-        .contains("expected \"PolyData\""));
+    assert!(parse_vtp(
+        grid(PTS, CONN, OFFS, TYPES, 1).as_bytes(),
+        &ImportOptions::default()
+    )
+    .unwrap_err()
+    .message
+    .contains("expected \"PolyData\""));
     let e = vtu_err("<VTKFile type=\"UnstructuredGrid\"><UnstructuredGrid></Wrong>");
     assert!(e.message.contains("malformed XML"), "{e}");
     assert_eq!(vtu_err("").location, Location::File);
@@ -274,22 +323,40 @@ fn binary_and_compressed_errors() {
     assert!(e.message.contains("compressed block 0"), "{e}");
     // Appended: offset past the data, no appended block.
     let e = parse_vtu(
-        &edited("hex_cube_appended_2pieces.vtu", "offset=\"0\"", "offset=\"99999\""),
+        &edited(
+            "hex_cube_appended_2pieces.vtu",
+            "offset=\"0\"",
+            "offset=\"99999\"",
+        ),
         &opts,
     )
     .unwrap_err();
-    assert!(e.message.contains("offset=\"99999\" is past the end"), "{e}");
+    assert!(
+        e.message.contains("offset=\"99999\" is past the end"),
+        "{e}"
+    );
     let e = parse_vtu(
         &edited("hex_cube_appended_2pieces.vtu", "<AppendedData", "<Other"),
         &opts,
     )
     .unwrap_err();
-    assert!(e.message.contains("malformed XML") || e.message.contains("no <AppendedData>"), "{e}");
+    assert!(
+        e.message.contains("malformed XML") || e.message.contains("no <AppendedData>"),
+        "{e}"
+    );
     // An unknown cell type is skipped and counted.
-    let m = parse_vtu(grid(PTS, CONN, OFFS, &TYPES.replace(">10<", ">71<"), 1).as_bytes(), &opts).unwrap();
+    let m = parse_vtu(
+        grid(PTS, CONN, OFFS, &TYPES.replace(">10<", ">71<"), 1).as_bytes(),
+        &opts,
+    )
+    .unwrap();
     assert_eq!(m.skipped, vec![("vtk_type71".to_owned(), 1)]);
     // Every prefix of every fixture: an error or a mesh, never a panic.
-    for name in ["tets_zlib.vtu", "hex_cube_appended_2pieces.vtu", "octahedron_binary.vtp"] {
+    for name in [
+        "tets_zlib.vtu",
+        "hex_cube_appended_2pieces.vtu",
+        "octahedron_binary.vtp",
+    ] {
         let bytes = std::fs::read(format!("{DATA}{name}")).unwrap();
         for n in (0..bytes.len()).step_by(7) {
             let _ = parse_vtu(&bytes[..n], &opts);

@@ -13,9 +13,11 @@
 //!
 //! Node ids are kept as [`MeshFile::node_ids`](super::MeshFile::node_ids); they need
 //! not be contiguous. Element type 4 (4-node tetrahedron) becomes a tet and type 2
-//! (3-node triangle) a triangle; every other type is skipped and counted under a name
-//! such as `line2`, `tet10`, `hex8` or `point1` (`typeN` for a type this reader does
-//! not know). Skipped elements' node ids must still be defined. Physical and
+//! (3-node triangle) a triangle; types 5 (8-node hexahedron), 6 (6-node prism) and 7
+//! (5-node pyramid) are split into 6, 3 and 2 tets (see [`split`](super::split), the
+//! same split as the VTK readers use); every other type is skipped and counted under
+//! a name such as `line2`, `tet10`, `quad4` or `point1` (`typeN` for a type this
+//! reader does not know). Skipped elements' node ids must still be defined. Physical and
 //! elementary tags are ignored.
 //!
 //! Every other section (`$Entities`, `$PhysicalNames`, `$NodeData`, `$Comments`,
@@ -24,6 +26,7 @@
 //! ASCII version 4.1 or 2.2.
 
 use super::build::{capacity, MeshBuilder};
+use super::split::{split_cell, Shape};
 use super::text::{err, show, Line, Result, Scanner};
 use super::{ImportOptions, Location, MeshError, MeshFile};
 
@@ -426,7 +429,7 @@ fn add_element<'a>(
     } else if count == 0 {
         return Err(err(line.at, format!("element {id} has no nodes")));
     }
-    let mut idx = [0u32; 4];
+    let mut idx = [0u32; 8];
     for (k, tok) in nodes.enumerate() {
         let node: u64 = super::text::parse_int(tok, line.at, "a node id")?;
         let i = b.resolve(node, line.at, || format!("element {id}"), source)?;
@@ -435,8 +438,11 @@ fn add_element<'a>(
         }
     }
     match ty {
-        4 => b.tets.push(idx),
+        4 => b.tets.push([idx[0], idx[1], idx[2], idx[3]]),
         2 => b.triangles.push([idx[0], idx[1], idx[2]]),
+        5 => split_cell(Shape::Hex, &idx, &mut b.tets),
+        6 => split_cell(Shape::Wedge, &idx[..6], &mut b.tets),
+        7 => split_cell(Shape::Pyramid, &idx[..5], &mut b.tets),
         _ => match known {
             Some((name, _)) => b.skip(name),
             None => b.skip(&format!("type{ty}")),

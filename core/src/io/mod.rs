@@ -14,14 +14,20 @@
 //! | Gmsh `.msh` | [`parse_gmsh`] | ASCII versions 1, 2.x and 4.1 ([`gmsh`]) |
 //! | TetGen `.node`/`.ele`/`.face` | [`parse_tetgen`] | 4- and 10-node tets ([`tetgen`]) |
 //! | VTK legacy `.vtk` | [`parse_vtk`] | unstructured grid and polydata, ASCII and binary, both cell layouts ([`vtk`]) |
+//! | VTK XML `.vtu` | [`parse_vtu`] | unstructured grid: ascii, base64 and appended (raw or base64) arrays, zlib or not, several pieces ([`vtk_xml`]) |
+//! | VTK XML `.vtp` | [`parse_vtp`] | polydata: polygons and strips as triangles, same encodings ([`vtk_xml`]) |
 //! | Wavefront `.obj` | [`parse_obj`] | vertices and faces ([`obj`]) |
 //! | STL `.stl` | [`parse_stl`] | ASCII and binary, vertices welded ([`stl`]) |
 //!
-//! Only linear tets and triangles are kept. What happens to the rest:
+//! Linear tets and triangles are kept. What happens to the rest:
 //!
-//! - Gmsh and VTK unstructured grids: every other element type (lines, points,
-//!   quads, hexes, prisms, second-order tets, ...) is skipped and counted in
-//!   [`MeshFile::skipped`] under a name such as `line2`, `quad4`, `hex8`, `tet10`.
+//! - Gmsh and VTK unstructured grids (legacy and XML): linear hexahedra, wedges
+//!   (prisms) and pyramids are split into 6, 3 and 2 tets along diagonals chosen by
+//!   the smallest node index, so that neighbouring cells conform and a cell wound
+//!   the right way gives positive tets; VTK XML quads become two triangles. Every
+//!   other element type (lines, points, second-order elements, ...) is skipped and
+//!   counted in [`MeshFile::skipped`] under a name such as `line2`, `quad4`,
+//!   `tet10`.
 //! - TetGen 10-node tets are read as the linear tet of their four corners (the edge
 //!   nodes are left unused).
 //! - Polygons with more than three corners (OBJ faces, VTK polydata `POLYGONS`) are
@@ -34,7 +40,8 @@
 //!
 //! # Writers and summary
 //! [`write`](mod@write) has a writer per format ([`write_vtk_unstructured`], [`write_gmsh22`],
-//! [`write_tetgen`], [`write_obj`], [`write_stl_ascii`], [`write_stl_binary`]) and
+//! [`write_tetgen`], [`write_obj`], [`write_stl_ascii`], [`write_stl_binary`]; the VTK
+//! XML [`write_vtu`] and [`write_vtp`] in any [`VtkXmlEncoding`]) and
 //! [`save_mesh`], which picks one by extension; what they write reads back exactly.
 //! [`MeshInfo::of`] summarises a mesh: counts, bounds, volume, whether the surface is
 //! closed, inverted tets, unused nodes.
@@ -90,12 +97,12 @@ mod build;
 pub mod gmsh;
 pub mod info;
 pub mod obj;
+pub mod split;
 pub mod stl;
 pub mod tetgen;
 mod text;
 pub mod vtk;
 pub mod vtk_xml;
-mod split;
 pub mod write;
 
 pub use gmsh::parse_gmsh;

@@ -22,7 +22,7 @@
 /// A cell shape: its outward faces as lists of corners (counter-clockwise seen from
 /// outside), in the corner order that the readers bring cells to.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(crate) enum Shape {
+pub enum Shape {
     /// 8 corners: the base `0 1 2 3` (normal towards the top) and the top `4 5 6 7`
     /// above it, `i + 4` above `i` (VTK type 12, Gmsh type 5).
     Hex,
@@ -43,11 +43,24 @@ const HEX_FACES: [&[usize]; 6] = [
     &[2, 3, 7, 6],
     &[3, 0, 4, 7],
 ];
-const WEDGE_FACES: [&[usize]; 5] = [&[0, 2, 1], &[3, 4, 5], &[0, 1, 4, 3], &[1, 2, 5, 4], &[2, 0, 3, 5]];
-const PYRAMID_FACES: [&[usize]; 5] = [&[0, 3, 2, 1], &[0, 1, 4], &[1, 2, 4], &[2, 3, 4], &[3, 0, 4]];
+const WEDGE_FACES: [&[usize]; 5] = [
+    &[0, 2, 1],
+    &[3, 4, 5],
+    &[0, 1, 4, 3],
+    &[1, 2, 5, 4],
+    &[2, 0, 3, 5],
+];
+const PYRAMID_FACES: [&[usize]; 5] = [
+    &[0, 3, 2, 1],
+    &[0, 1, 4],
+    &[1, 2, 4],
+    &[2, 3, 4],
+    &[3, 0, 4],
+];
 
 impl Shape {
     /// The number of corners.
+    #[must_use]
     pub fn corners(self) -> usize {
         match self {
             Self::Hex => 8,
@@ -67,8 +80,9 @@ impl Shape {
 
 /// A VTK wedge (type 13) in the corner order of [`Shape::Wedge`]: VTK winds the base
 /// `0 1 2` with its normal pointing away from the top `3 4 5`, so the top becomes the
-/// base.
-pub(crate) fn vtk_wedge(c: &[u32]) -> [u32; 6] {
+/// base. A slice of another length than 6 gives zeros (which split to nothing).
+#[must_use]
+pub fn vtk_wedge(c: &[u32]) -> [u32; 6] {
     match *c {
         [a, b, cc, d, e, f] => [d, e, f, a, b, cc],
         _ => [0; 6],
@@ -77,7 +91,8 @@ pub(crate) fn vtk_wedge(c: &[u32]) -> [u32; 6] {
 
 /// The two triangles of a quad `a b c d` (as wound), cut along the diagonal through
 /// its smallest-index corner.
-pub(crate) fn split_quad([a, b, c, d]: [u32; 4]) -> [[u32; 3]; 2] {
+#[must_use]
+pub fn split_quad([a, b, c, d]: [u32; 4]) -> [[u32; 3]; 2] {
     let m = a.min(b).min(c).min(d);
     if m == a || m == c {
         [[a, b, c], [a, c, d]]
@@ -89,7 +104,7 @@ pub(crate) fn split_quad([a, b, c, d]: [u32; 4]) -> [[u32; 3]; 2] {
 /// Splits a cell of `shape` with corners `c` (global node indices, `shape.corners()`
 /// of them; otherwise nothing is added) into tets (see the [module docs](self)),
 /// appending them to `out`.
-pub(crate) fn split_cell(shape: Shape, c: &[u32], out: &mut Vec<[u32; 4]>) {
+pub fn split_cell(shape: Shape, c: &[u32], out: &mut Vec<[u32; 4]>) {
     if c.len() != shape.corners() {
         return;
     }

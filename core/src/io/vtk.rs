@@ -15,9 +15,11 @@
 //!   later, `CELLS n_offsets n_connectivity` followed by an `OFFSETS type` array and
 //!   a `CONNECTIVITY type` array. Every point index must be below the point count.
 //! - Unstructured grids: `CELLS` and `CELL_TYPES n` (one type per cell). Type 10
-//!   (tetra) becomes a tet and type 5 (triangle) a triangle; every other type is
-//!   skipped and counted under a name such as `line2`, `quad4`, `hex8`, `tet10`
-//!   (quadratic tetra) or `vtk_typeN`.
+//!   (tetra) becomes a tet and type 5 (triangle) a triangle; types 12 (hexahedron),
+//!   13 (wedge) and 14 (pyramid) are split into 6, 3 and 2 tets (see
+//!   [`split`](super::split); the same split as the VTK XML and Gmsh readers); every
+//!   other type is skipped and counted under a name such as `line2`, `quad4`,
+//!   `tet10` (quadratic tetra) or `vtk_typeN`.
 //! - Polydata: `POLYGONS` become triangles; a polygon with more than three points is
 //!   split into a fan of triangles around its first point (right for the convex
 //!   polygons meshes hold; a non-convex polygon would need a real triangulation), and
@@ -29,6 +31,7 @@
 //!   not read (nor checked).
 
 use super::build::{capacity, MeshBuilder};
+use super::split::{split_cell, vtk_wedge, Shape};
 use super::text::{err, parse_any_real, parse_coord, parse_int, show, Line, Result, Scanner};
 use super::{ImportOptions, Location, MeshError, MeshFile};
 use glam::Vec3;
@@ -564,6 +567,21 @@ impl Reader<'_> {
             match (t, cell) {
                 (10, &[p, q, r, s]) => b.tets.push([p, q, r, s]),
                 (5, &[p, q, r]) => b.triangles.push([p, q, r]),
+                (12, _) if cell.len() == 8 => split_cell(Shape::Hex, cell, &mut b.tets),
+                (13, _) if cell.len() == 6 => {
+                    split_cell(Shape::Wedge, &vtk_wedge(cell), &mut b.tets);
+                }
+                (14, _) if cell.len() == 5 => split_cell(Shape::Pyramid, cell, &mut b.tets),
+                (12..=14, _) => {
+                    return Err(err(
+                        at,
+                        format!(
+                            "cell {i} is a {} (type {t}) but has {} points",
+                            vtk_type_name(t),
+                            cell.len()
+                        ),
+                    ))
+                }
                 (10 | 5, _) => {
                     return Err(err(
                         at,

@@ -274,7 +274,11 @@ fn split_appended(bytes: &[u8]) -> Result<(&[u8], Option<Appended<'_>>)> {
         return Ok((bytes, None));
     };
     let at = line_of(bytes, pos);
-    let Some(gt) = bytes[pos..].iter().position(|&b| b == b'>').map(|g| pos + g) else {
+    let Some(gt) = bytes[pos..]
+        .iter()
+        .position(|&b| b == b'>')
+        .map(|g| pos + g)
+    else {
         return Err(err(at, "<AppendedData>: the tag is not closed"));
     };
     let mut r = quick_xml::Reader::from_reader(&bytes[pos..=gt]);
@@ -380,7 +384,11 @@ impl Source<'_, '_> {
     fn header_int(&self, bytes: &[u8], k: usize) -> Option<u64> {
         let h = self.header_size();
         let b = bytes.get(k * h..(k + 1) * h)?;
-        let ty = if self.settings.header64 { Ty::U64 } else { Ty::U32 };
+        let ty = if self.settings.header64 {
+            Ty::U64
+        } else {
+            Ty::U32
+        };
         match decode(ty, b, self.settings.big) {
             Num::Int(v) => u64::try_from(v).ok(),
             Num::Real(_) => None,
@@ -409,17 +417,21 @@ impl Source<'_, '_> {
                 .ok_or_else(|| short(n.saturating_add(h as u64)))?;
             return Ok(bytes[h..end].to_vec());
         }
-        let nblocks = self.header_int(bytes, 0).ok_or_else(|| short(3 * h as u64))?;
-        let block = self.header_int(bytes, 1).ok_or_else(|| short(3 * h as u64))?;
-        let last = self.header_int(bytes, 2).ok_or_else(|| short(3 * h as u64))?;
+        let nblocks = self
+            .header_int(bytes, 0)
+            .ok_or_else(|| short(3 * h as u64))?;
+        let block = self
+            .header_int(bytes, 1)
+            .ok_or_else(|| short(3 * h as u64))?;
+        let last = self
+            .header_int(bytes, 2)
+            .ok_or_else(|| short(3 * h as u64))?;
         let head_len = usize::try_from(nblocks)
             .ok()
             .and_then(|n| n.checked_add(3))
             .and_then(|n| n.checked_mul(h))
             .filter(|&l| l <= bytes.len())
-            .ok_or_else(|| {
-                short(nblocks.saturating_add(3).saturating_mul(h as u64))
-            })?;
+            .ok_or_else(|| short(nblocks.saturating_add(3).saturating_mul(h as u64)))?;
         let mut out = Vec::new();
         let mut pos = head_len;
         for k in 0..nblocks as usize {
@@ -487,7 +499,10 @@ impl Source<'_, '_> {
                     ));
                 };
                 let Some(off) = a.offset else {
-                    return Err(err(at, format!("{what}: an appended array needs an offset")));
+                    return Err(err(
+                        at,
+                        format!("{what}: an appended array needs an offset"),
+                    ));
                 };
                 let start = usize::try_from(off)
                     .ok()
@@ -518,7 +533,9 @@ impl Source<'_, '_> {
             }
         };
         let size = a.ty.size();
-        let expected = usize::try_from(count).ok().and_then(|c| c.checked_mul(size));
+        let expected = usize::try_from(count)
+            .ok()
+            .and_then(|c| c.checked_mul(size));
         if expected != Some(bytes.len()) {
             return Err(err(
                 at,
@@ -560,7 +577,11 @@ fn ascii_values(a: &Array, count: u64, what: &str, at: Location) -> Result<Vec<N
         out.push(v.ok_or_else(|| {
             err(
                 at,
-                format!("{what}: value {k} is {}, not a {:?} number", show(tok), a.ty),
+                format!(
+                    "{what}: value {k} is {}, not a {:?} number",
+                    show(tok),
+                    a.ty
+                ),
             )
         })?);
     }
@@ -708,7 +729,10 @@ fn root(attrs: &[(Vec<u8>, Vec<u8>)], want: &str, at: Location) -> Result<Settin
         Some(v) => {
             return Err(err(
                 at,
-                format!("<VTKFile>: header_type={} (expected UInt32 or UInt64)", show(v)),
+                format!(
+                    "<VTKFile>: header_type={} (expected UInt32 or UInt64)",
+                    show(v)
+                ),
             ))
         }
     };
@@ -835,7 +859,10 @@ fn read_piece(src: &Source<'_, '_>, piece: &Piece, kind: Kind, b: &mut MeshBuild
     let n = piece.points;
     if n > 0 {
         let Some((_, a)) = piece.arrays.iter().find(|(s, _)| s == "Points") else {
-            return Err(err(at, format!("<Piece> has {n} points but no <Points> array")));
+            return Err(err(
+                at,
+                format!("<Piece> has {n} points but no <Points> array"),
+            ));
         };
         let tag = tag_of(a);
         let a_at = line_of(src.file, a.at);
@@ -1011,7 +1038,12 @@ fn read_cells(
     let conn_tag = tag_of(conn_a);
     let conn_at = line_of(src.file, conn_a.at);
     // The connectivity's length is the last offset; decoding checks it.
-    let conn_vals = ints(src, conn_a, total, &format!("{conn_tag} (its length is the last offset, {total})"))?;
+    let conn_vals = ints(
+        src,
+        conn_a,
+        total,
+        &format!("{conn_tag} (its length is the last offset, {total})"),
+    )?;
     let mut conn = Vec::with_capacity(conn_vals.len());
     for (k, &v) in conn_vals.iter().enumerate() {
         let idx = u64::try_from(v)

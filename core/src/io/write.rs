@@ -47,7 +47,11 @@ pub(super) fn invalid(msg: String) -> io::Error {
 }
 
 /// Checks that every position is finite and every index of `elements` is in range.
-pub(super) fn check<const N: usize>(positions: &[Vec3], elements: &[[u32; N]], kind: &str) -> io::Result<()> {
+pub(super) fn check<const N: usize>(
+    positions: &[Vec3],
+    elements: &[[u32; N]],
+    kind: &str,
+) -> io::Result<()> {
     if let Some(i) = positions.iter().position(|p| !p.is_finite()) {
         return Err(invalid(format!("node {i} has a non-finite position")));
     }
@@ -376,11 +380,19 @@ pub fn save_mesh(path: &Path, tets: Option<&TetMesh>, surface: &TriMesh) -> io::
         )?,
         (MeshFormat::VtkLegacy, Some(t)) => write_vtk_unstructured(&mut w, t)?,
         (MeshFormat::VtkLegacy, None) => write_vtk_polydata(&mut w, surface)?,
-        (MeshFormat::Vtu, Some(t)) => super::write_vtu(&mut w, t, super::VtkXmlEncoding::BinaryZlib)?,
-        (MeshFormat::Vtu, None) => {
-            super::vtk_xml::write_vtu_triangles(&mut w, surface, super::VtkXmlEncoding::BinaryZlib)?;
+        (MeshFormat::Vtu, Some(t)) => {
+            super::write_vtu(&mut w, t, super::VtkXmlEncoding::BinaryZlib)?
         }
-        (MeshFormat::Vtp, _) => super::write_vtp(&mut w, surface, super::VtkXmlEncoding::BinaryZlib)?,
+        (MeshFormat::Vtu, None) => {
+            super::vtk_xml::write_vtu_triangles(
+                &mut w,
+                surface,
+                super::VtkXmlEncoding::BinaryZlib,
+            )?;
+        }
+        (MeshFormat::Vtp, _) => {
+            super::write_vtp(&mut w, surface, super::VtkXmlEncoding::BinaryZlib)?
+        }
         (MeshFormat::Obj, _) => write_obj(&mut w, surface)?,
         (MeshFormat::Stl, _) => write_stl_binary(&mut w, surface)?,
         (MeshFormat::TetGen, _) => {}
