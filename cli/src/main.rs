@@ -269,6 +269,10 @@ enum MeshCommand {
         /// Factor from the file's length unit to metres (0.001 for millimetres).
         #[arg(long, default_value_t = 1.0)]
         scale: f32,
+        /// Turn an inside-out file (a closed surface wound inward, tets with negative
+        /// volume) the right way round as it is read.
+        #[arg(long)]
+        flip_inside_out: bool,
     },
     /// Fill a closed surface (OBJ, STL, ...; or a tet mesh's boundary) with tets
     /// (isosurface stuffing on a body-centred cubic lattice) and write the tet mesh
@@ -287,6 +291,9 @@ enum MeshCommand {
         /// Factor from the input's length unit to metres.
         #[arg(long, default_value_t = 1.0)]
         scale: f32,
+        /// Turn an inside-out input the right way round as it is read.
+        #[arg(long)]
+        flip_inside_out: bool,
         /// Print the quality report as one JSON object.
         #[arg(long)]
         json: bool,
@@ -356,13 +363,19 @@ fn main() -> ExitCode {
         } => experiment(&name, json, csv.as_deref(), plot.as_deref()),
         Command::Stress { json } => stress(json),
         Command::Mesh { command } => match command {
-            MeshCommand::Info { file, json, scale } => mesh_cmd::info(&file, json, scale),
+            MeshCommand::Info {
+                file,
+                json,
+                scale,
+                flip_inside_out,
+            } => mesh_cmd::info(&file, json, scale, flip_inside_out),
             MeshCommand::Tetrahedralize {
                 input,
                 output,
                 nodes,
                 spacing,
                 scale,
+                flip_inside_out,
                 json,
             } => mesh_cmd::tetrahedralize_cmd(&mesh_cmd::TetArgs {
                 input: &input,
@@ -370,6 +383,7 @@ fn main() -> ExitCode {
                 nodes,
                 spacing,
                 scale,
+                flip_inside_out,
                 json,
             }),
         },

@@ -6,10 +6,13 @@ use std::process::ExitCode;
 use viscera::geometry::tetrahedralize::{tetrahedralize, QualityReport, TetrahedralizeOptions};
 use viscera::io::{load_mesh, save_mesh, ImportOptions, MeshInfo};
 
-/// The import options of a `--scale`, checked.
-fn options(scale: f32) -> Result<ImportOptions, String> {
+/// The import options of a `--scale` (checked) and `--flip-inside-out`.
+fn options(scale: f32, flip_inside_out: bool) -> Result<ImportOptions, String> {
     if scale.is_finite() && scale > 0.0 {
-        Ok(ImportOptions { scale })
+        Ok(ImportOptions {
+            scale,
+            flip_inside_out,
+        })
     } else {
         Err(format!("--scale must be finite and > 0, got {scale}"))
     }
@@ -26,14 +29,17 @@ fn info_json(path: &Path, i: &MeshInfo) -> Value {
         "volume": i.volume,
         "surface_area": i.surface_area,
         "closed": i.closed,
+        "inside_out": i.inside_out,
         "inverted": i.inverted,
         "unused_nodes": i.unused_nodes,
     })
 }
 
-/// `viscera mesh info FILE [--json] [--scale S]`.
-pub fn info(path: &Path, json: bool, scale: f32) -> ExitCode {
-    let mesh = match options(scale).and_then(|o| load_mesh(path, &o).map_err(|e| e.to_string())) {
+/// `viscera mesh info FILE [--json] [--scale S] [--flip-inside-out]`.
+pub fn info(path: &Path, json: bool, scale: f32, flip_inside_out: bool) -> ExitCode {
+    let mesh = match options(scale, flip_inside_out)
+        .and_then(|o| load_mesh(path, &o).map_err(|e| e.to_string()))
+    {
         Ok(m) => m,
         Err(e) => {
             eprintln!("error: {e}");
@@ -82,20 +88,23 @@ pub struct TetArgs<'a> {
     pub spacing: Option<f32>,
     /// Input unit to metres.
     pub scale: f32,
+    /// Turn an inside-out input the right way round (`--flip-inside-out`).
+    pub flip_inside_out: bool,
     /// Print JSON.
     pub json: bool,
 }
 
 /// `viscera mesh tetrahedralize IN OUT [--nodes N] [--spacing H] [--scale S] [--json]`.
 pub fn tetrahedralize_cmd(a: &TetArgs<'_>) -> ExitCode {
-    let mesh =
-        match options(a.scale).and_then(|o| load_mesh(a.input, &o).map_err(|e| e.to_string())) {
-            Ok(m) => m,
-            Err(e) => {
-                eprintln!("error: {e}");
-                return ExitCode::from(2);
-            }
-        };
+    let mesh = match options(a.scale, a.flip_inside_out)
+        .and_then(|o| load_mesh(a.input, &o).map_err(|e| e.to_string()))
+    {
+        Ok(m) => m,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
     let surface = mesh.surface();
     let opts = TetrahedralizeOptions {
         target_nodes: a.nodes,

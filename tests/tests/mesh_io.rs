@@ -116,7 +116,10 @@ fn gmsh_version_1() {
 
 #[test]
 fn tetgen_in_millimetres_from_any_of_its_files() {
-    let mm = ImportOptions { scale: 1e-3 };
+    let mm = ImportOptions {
+        scale: 1e-3,
+        ..ImportOptions::default()
+    };
     for ext in ["node", "ele", "face"] {
         let m = load_mesh(&sample(&format!("cube_mm.{ext}")), &mm).unwrap();
         check_invariants(&m);
@@ -941,10 +944,20 @@ fn dispatch_and_paths() {
         MeshFormat::from_path(Path::new("A.STL")),
         Some(MeshFormat::Stl)
     );
-    let bad = ImportOptions { scale: 0.0 };
+    let bad = ImportOptions {
+        scale: 0.0,
+        ..ImportOptions::default()
+    };
     fails_at(parse_obj(b"v 0 0 0\n", &bad), Location::File, "scale");
     // An error from a file names it.
-    let e = load_mesh(&sample("cube_v41.msh"), &ImportOptions { scale: f32::NAN }).unwrap_err();
+    let e = load_mesh(
+        &sample("cube_v41.msh"),
+        &ImportOptions {
+            scale: f32::NAN,
+            ..ImportOptions::default()
+        },
+    )
+    .unwrap_err();
     assert_eq!(e.path.as_deref(), Some(sample("cube_v41.msh").as_path()));
 }
 

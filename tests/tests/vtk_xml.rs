@@ -403,3 +403,42 @@ mod base64 {
         out
     }
 }
+
+#[test]
+fn inside_out_surfaces_are_reported_and_flipped_on_request() {
+    let path = std::path::PathBuf::from(DATA).join("octahedron_inside_out_binary.vtp");
+    let m = load_mesh(&path, &ImportOptions::default()).unwrap();
+    let info = MeshInfo::of(&m);
+    assert!(info.closed && info.inside_out, "{info}");
+    assert!(info.to_string().contains("INSIDE OUT"), "{info}");
+    let flip = ImportOptions {
+        flip_inside_out: true,
+        ..ImportOptions::default()
+    };
+    let f = load_mesh(&path, &flip).unwrap();
+    let info = MeshInfo::of(&f);
+    assert!(info.closed && !info.inside_out, "{info}");
+    assert!((info.volume - 4.0 / 3.0).abs() < 1e-6);
+    for (a, b) in m.triangles.iter().zip(&f.triangles) {
+        assert_eq!([a[0], a[2], a[1]], *b);
+    }
+    // A surface wound outward is left alone, and so are positive tets.
+    let right = load_mesh(
+        &std::path::PathBuf::from(DATA).join("octahedron_binary.vtp"),
+        &flip,
+    )
+    .unwrap();
+    assert_eq!(right, read("octahedron_binary.vtp"));
+    assert!(!MeshInfo::of(&right).inside_out);
+    let tets = load_mesh(
+        &std::path::PathBuf::from(DATA).join("tets_ascii.vtu"),
+        &flip,
+    )
+    .unwrap();
+    assert_eq!(tets, read("tets_ascii.vtu"));
+    // A negative tet has two corners swapped.
+    let swapped = grid(PTS, &CONN.replace("0 1 2 3", "0 2 1 3"), OFFS, TYPES, 1);
+    let m = parse_vtu(swapped.as_bytes(), &flip).unwrap();
+    assert_eq!(m.tets, vec![[0, 1, 2, 3]]);
+    assert_eq!(MeshInfo::of(&m).inverted, 0);
+}

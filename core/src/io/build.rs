@@ -3,6 +3,7 @@
 
 use super::text::{err, Result};
 use super::{ImportOptions, Location, MeshFile};
+use crate::geometry::measure::{check_closed, enclosed_volume, tets_volume};
 use glam::Vec3;
 use std::collections::{BTreeMap, HashMap};
 
@@ -69,6 +70,7 @@ impl NodeIndex {
 #[derive(Debug)]
 pub(crate) struct MeshBuilder {
     scale: f64,
+    flip_inside_out: bool,
     positions: Vec<Vec3>,
     node_ids: Vec<u64>,
     index: NodeIndex,
@@ -93,6 +95,7 @@ impl MeshBuilder {
         }
         Ok(Self {
             scale: f64::from(opts.scale),
+            flip_inside_out: opts.flip_inside_out,
             positions: Vec::new(),
             node_ids: Vec::new(),
             index: NodeIndex::default(),
@@ -185,8 +188,22 @@ impl MeshBuilder {
         }
     }
 
-    /// The mesh read.
-    pub fn finish(self) -> MeshFile {
+    /// The mesh read (turned the right way round if asked:
+    /// [`ImportOptions::flip_inside_out`]).
+    pub fn finish(mut self) -> MeshFile {
+        if self.flip_inside_out {
+            let x = &self.positions;
+            for t in &mut self.tets {
+                if tets_volume(x, &[*t]) < 0.0 {
+                    t.swap(1, 2);
+                }
+            }
+            if check_closed(&self.triangles).is_ok() && enclosed_volume(x, &self.triangles) < 0.0 {
+                for t in &mut self.triangles {
+                    t.swap(1, 2);
+                }
+            }
+        }
         MeshFile {
             positions: self.positions,
             node_ids: self.node_ids,
@@ -232,7 +249,11 @@ mod tests {
     #[test]
     fn scale_is_checked() {
         for s in [0.0, -1.0, f32::NAN, f32::INFINITY] {
-            assert!(MeshBuilder::new(&ImportOptions { scale: s }).is_err());
+            assert!(MeshBuilder::new(&ImportOptions {
+                scale: s,
+                ..ImportOptions::default()
+            })
+            .is_err());
         }
     }
 }

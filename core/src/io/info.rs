@@ -35,6 +35,11 @@ pub struct MeshInfo {
     /// and every edge `a→b` of a triangle is matched by exactly one `b→a` of another
     /// (and by no second `a→b`).
     pub closed: bool,
+    /// Whether the surface is inside out: the file holds no tets, its triangles are
+    /// `closed`, and the volume they enclose is negative (they are wound inward). A
+    /// hollow body needs it wound outward: read the file again with
+    /// [`ImportOptions::flip_inside_out`](super::ImportOptions::flip_inside_out).
+    pub inside_out: bool,
     /// Tets whose signed volume `(x1 − x0) × (x2 − x0) · (x3 − x0)` is not positive
     /// (inverted or flat).
     pub inverted: usize,
@@ -148,6 +153,7 @@ impl MeshInfo {
             },
             surface_area: area,
             closed,
+            inside_out: closed && mesh.tets.is_empty() && enclosed < 0.0,
             inverted,
             unused_nodes,
         }
@@ -195,7 +201,14 @@ impl fmt::Display for MeshInfo {
         write!(
             f,
             "surface:    {}, area {:.6e} m²",
-            if self.closed { "closed" } else { "not closed" },
+            if self.inside_out {
+                "closed but INSIDE OUT (wound inward, negative volume; \
+                 read it with --flip-inside-out)"
+            } else if self.closed {
+                "closed"
+            } else {
+                "not closed"
+            },
             self.surface_area
         )
     }

@@ -70,7 +70,7 @@
 //! f 2 4 5
 //! f 2 6 4
 //! ";
-//! let mesh = parse_obj(obj, &ImportOptions { scale: 0.001 }).expect("valid OBJ");
+//! let mesh = parse_obj(obj, &ImportOptions { scale: 0.001, ..Default::default() }).expect("valid OBJ");
 //! assert_eq!((mesh.positions.len(), mesh.triangles.len(), mesh.tets.len()), (6, 8, 0));
 //! assert!((mesh.positions[0].x - 0.01).abs() < 1e-9); // metres
 //!
@@ -166,11 +166,20 @@ pub struct ImportOptions {
     /// Factor from the file's length unit to metres (for example `1e-3` for a file in
     /// millimetres). Must be finite and positive.
     pub scale: f32,
+    /// Turn an inside-out file the right way round (default false): a closed
+    /// triangle surface that encloses a negative volume (wound inward; see
+    /// [`MeshInfo::inside_out`]) has every triangle reversed, and every tet with a
+    /// negative signed volume has its corners 1 and 2 swapped. Surfaces that are not
+    /// closed and consistently wound are left as they are.
+    pub flip_inside_out: bool,
 }
 
 impl Default for ImportOptions {
     fn default() -> Self {
-        Self { scale: 1.0 }
+        Self {
+            scale: 1.0,
+            flip_inside_out: false,
+        }
     }
 }
 

@@ -449,6 +449,7 @@ fn body_geometry(scene: &SceneFile, here: &FieldPath, b: &BodySpec) -> R<Geometr
         };
         let opts = ImportOptions {
             scale: b.scale.unwrap_or(1.0),
+            ..ImportOptions::default()
         };
         let mesh = load_mesh(&file, &opts)
             .map_err(|e| src.error(&here.key("mesh"), format!("cannot load the mesh: {e}")))?;
