@@ -622,14 +622,16 @@ fn scan(xml: &[u8], kind: Kind) -> Result<(Settings, Vec<Piece>)> {
                 stack.pop();
                 continue;
             }
+            // Only the array's own text (not that of elements inside it, such as
+            // VTK's <InformationKey>).
             Event::Text(t) => {
-                if let Some((_, a)) = current.as_mut() {
+                if let (Some((_, a)), 5) = (current.as_mut(), stack.len()) {
                     a.text.extend_from_slice(&t);
                 }
                 continue;
             }
             Event::CData(t) => {
-                if let Some((_, a)) = current.as_mut() {
+                if let (Some((_, a)), 5) = (current.as_mut(), stack.len()) {
                     a.text.extend_from_slice(&t);
                 }
                 continue;
