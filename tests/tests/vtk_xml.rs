@@ -442,3 +442,10 @@ fn inside_out_surfaces_are_reported_and_flipped_on_request() {
     assert_eq!(m.tets, vec![[0, 1, 2, 3]]);
     assert_eq!(MeshInfo::of(&m).inverted, 0);
 }
+
+#[test]
+fn big_endian_uint64_headers_and_base64_appended_data() {
+    // Float32 points, Int32 connectivity, UInt16 offsets, Int8 types, big-endian.
+    let m = read("tets_big_endian_base64_appended.vtu");
+    assert_eq!(m, read("tets_ascii.vtu"));
+}

@@ -11,7 +11,8 @@ follows the VTK file-format document, not viscera's code.
 
 Meshes (all in metres, all analytic):
 - hex_cube: the unit cube as 2 x 2 x 2 hexahedra (27 points; volume 1).
-- tets: the unit cube as 5 tets (8 points; volume 1).
+- tets: the unit cube as 5 tets (8 points; volume 1); also big-endian with UInt64
+  headers and base64 appended data (tets_big_endian_base64_appended.vtu).
 - mixed: a unit-cube hexahedron, a wedge (VTK order) beside it and a tet beside
   that, sharing nodes (volume 1 + 1/2 + 1/6 = 5/3).
 - octahedron: a closed surface, corners at distance 1 (volume 4/3), wound outward,
@@ -186,6 +187,36 @@ def write_appended_vtu(path, mesh):
         f.write(b"\n</AppendedData>\n</VTKFile>\n")
 
 
+def write_big_endian_base64_appended_vtu(path, mesh):
+    """The tets of `mesh`, big-endian, UInt64 headers, base64 appended data."""
+    pts = mesh.points.astype(">f4")
+    tets = mesh.cells[0].data
+    text = ""
+    tags = []
+    for section, name, data, ncomp in [
+        ("Points", "Points", pts, 3),
+        ("Cells", "connectivity", tets.reshape(-1).astype(">i4"), 1),
+        ("Cells", "offsets", ((np.arange(len(tets)) + 1) * 4).astype(">u2"), 1),
+        ("Cells", "types", np.full(len(tets), 10, dtype=">i1"), 1),
+    ]:
+        t = {"f": "Float32", "i": f"Int{8 * data.dtype.itemsize}", "u": f"UInt{8 * data.dtype.itemsize}"}
+        t = t[data.dtype.kind]
+        tags.append(f'<DataArray type="{t}" Name="{name}" NumberOfComponents="{ncomp}" '
+                    f'format="appended" offset="{len(text)}"/>')
+        raw = data.tobytes()
+        text += base64.b64encode(np.array([len(raw)], dtype=">u8").tobytes()).decode()
+        text += base64.b64encode(raw).decode()
+    with open(path, "w") as f:
+        f.write(
+            '<?xml version="1.0"?>\n<VTKFile type="UnstructuredGrid" version="1.0" '
+            'byte_order="BigEndian" header_type="UInt64">\n<UnstructuredGrid>\n'
+            f'<Piece NumberOfPoints="{len(pts)}" NumberOfCells="{len(tets)}">\n'
+            f"<Points>{tags[0]}</Points>\n<Cells>{''.join(tags[1:])}</Cells>\n"
+            "</Piece>\n</UnstructuredGrid>\n"
+            f'<AppendedData encoding="base64">\n_{text}\n</AppendedData>\n</VTKFile>\n'
+        )
+
+
 if __name__ == "__main__":
     cube = hex_cube()
     meshio_forms("hex_cube", cube)
@@ -199,3 +230,4 @@ if __name__ == "__main__":
         os.path.join(HERE, "octahedron_inside_out_binary.vtp"), OCTA_PTS, OCTA_TRIS[:, ::-1], "binary"
     )
     write_appended_vtu(os.path.join(HERE, "hex_cube_appended_2pieces.vtu"), cube)
+    write_big_endian_base64_appended_vtu(os.path.join(HERE, "tets_big_endian_base64_appended.vtu"), tets())
