@@ -60,6 +60,7 @@ fn surface_to_paraview() {
             .args(["--scale", "0.001", "--json"]),
     ));
     assert_eq!(info["closed"], true);
+    assert_eq!(info["inside_out"], false);
     assert_eq!(info["tets"], 0);
     let v = info["volume"].as_f64().expect("volume");
     let sphere = 4.0 / 3.0 * std::f64::consts::PI * 0.04_f64.powi(3);
