@@ -14,14 +14,20 @@
 //! | Gmsh `.msh` | [`parse_gmsh`] | ASCII versions 1, 2.x and 4.1 ([`gmsh`]) |
 //! | TetGen `.node`/`.ele`/`.face` | [`parse_tetgen`] | 4- and 10-node tets ([`tetgen`]) |
 //! | VTK legacy `.vtk` | [`parse_vtk`] | unstructured grid and polydata, ASCII and binary, both cell layouts ([`vtk`]) |
+//! | VTK XML `.vtu` | [`parse_vtu`] | unstructured grid: ascii, base64 and appended (raw or base64) arrays, zlib or not, several pieces ([`vtk_xml`]) |
+//! | VTK XML `.vtp` | [`parse_vtp`] | polydata: polygons and strips as triangles, same encodings ([`vtk_xml`]) |
 //! | Wavefront `.obj` | [`parse_obj`] | vertices and faces ([`obj`]) |
 //! | STL `.stl` | [`parse_stl`] | ASCII and binary, vertices welded ([`stl`]) |
 //!
-//! Only linear tets and triangles are kept. What happens to the rest:
+//! Linear tets and triangles are kept. What happens to the rest:
 //!
-//! - Gmsh and VTK unstructured grids: every other element type (lines, points,
-//!   quads, hexes, prisms, second-order tets, ...) is skipped and counted in
-//!   [`MeshFile::skipped`] under a name such as `line2`, `quad4`, `hex8`, `tet10`.
+//! - Gmsh and VTK unstructured grids (legacy and XML): linear hexahedra, wedges
+//!   (prisms) and pyramids are split into 6, 3 and 2 tets along diagonals chosen by
+//!   the smallest node index, so that neighbouring cells conform and a cell wound
+//!   the right way gives positive tets; VTK XML quads become two triangles. Every
+//!   other element type (lines, points, second-order elements, ...) is skipped and
+//!   counted in [`MeshFile::skipped`] under a name such as `line2`, `quad4`,
+//!   `tet10`.
 //! - TetGen 10-node tets are read as the linear tet of their four corners (the edge
 //!   nodes are left unused).
 //! - Polygons with more than three corners (OBJ faces, VTK polydata `POLYGONS`) are
@@ -34,7 +40,8 @@
 //!
 //! # Writers and summary
 //! [`write`](mod@write) has a writer per format ([`write_vtk_unstructured`], [`write_gmsh22`],
-//! [`write_tetgen`], [`write_obj`], [`write_stl_ascii`], [`write_stl_binary`]) and
+//! [`write_tetgen`], [`write_obj`], [`write_stl_ascii`], [`write_stl_binary`]; the VTK
+//! XML [`write_vtu`] and [`write_vtp`] in any [`VtkXmlEncoding`]) and
 //! [`save_mesh`], which picks one by extension; what they write reads back exactly.
 //! [`MeshInfo::of`] summarises a mesh: counts, bounds, volume, whether the surface is
 //! closed, inverted tets, unused nodes.
@@ -63,7 +70,7 @@
 //! f 2 4 5
 //! f 2 6 4
 //! ";
-//! let mesh = parse_obj(obj, &ImportOptions { scale: 0.001 }).expect("valid OBJ");
+//! let mesh = parse_obj(obj, &ImportOptions { scale: 0.001, ..Default::default() }).expect("valid OBJ");
 //! assert_eq!((mesh.positions.len(), mesh.triangles.len(), mesh.tets.len()), (6, 8, 0));
 //! assert!((mesh.positions[0].x - 0.01).abs() < 1e-9); // metres
 //!
@@ -90,10 +97,12 @@ mod build;
 pub mod gmsh;
 pub mod info;
 pub mod obj;
+pub mod split;
 pub mod stl;
 pub mod tetgen;
 mod text;
 pub mod vtk;
+pub mod vtk_xml;
 pub mod write;
 
 pub use gmsh::parse_gmsh;
@@ -102,6 +111,7 @@ pub use obj::parse_obj;
 pub use stl::parse_stl;
 pub use tetgen::{parse_tetgen, TetGenFile};
 pub use vtk::parse_vtk;
+pub use vtk_xml::{parse_vtp, parse_vtu, write_vtp, write_vtu, VtkXmlEncoding};
 pub use write::{
     save_mesh, write_gmsh22, write_obj, write_stl_ascii, write_stl_binary, write_tetgen,
     write_tetgen_ele, write_tetgen_face, write_tetgen_node, write_vtk_unstructured,
@@ -121,6 +131,10 @@ pub enum MeshFormat {
     TetGen,
     /// VTK legacy `.vtk`: unstructured grid or polydata, ASCII or binary.
     VtkLegacy,
+    /// VTK XML unstructured grid `.vtu`.
+    Vtu,
+    /// VTK XML polydata `.vtp`.
+    Vtp,
     /// Wavefront `.obj` surface.
     Obj,
     /// STL surface, ASCII or binary.
@@ -128,8 +142,8 @@ pub enum MeshFormat {
 }
 
 impl MeshFormat {
-    /// The format a path's extension names (`msh`, `node`/`ele`/`face`, `vtk`, `obj`,
-    /// `stl`; case-insensitive), or `None`.
+    /// The format a path's extension names (`msh`, `node`/`ele`/`face`, `vtk`, `vtu`,
+    /// `vtp`, `obj`, `stl`; case-insensitive), or `None`.
     #[must_use]
     pub fn from_path(path: &Path) -> Option<Self> {
         let ext = path.extension()?.to_str()?.to_ascii_lowercase();
@@ -137,6 +151,8 @@ impl MeshFormat {
             "msh" => Self::Gmsh,
             "node" | "ele" | "face" => Self::TetGen,
             "vtk" => Self::VtkLegacy,
+            "vtu" => Self::Vtu,
+            "vtp" => Self::Vtp,
             "obj" => Self::Obj,
             "stl" => Self::Stl,
             _ => return None,
@@ -150,11 +166,20 @@ pub struct ImportOptions {
     /// Factor from the file's length unit to metres (for example `1e-3` for a file in
     /// millimetres). Must be finite and positive.
     pub scale: f32,
+    /// Turn an inside-out file the right way round (default false): a closed
+    /// triangle surface that encloses a negative volume (wound inward; see
+    /// [`MeshInfo::inside_out`]) has every triangle reversed, and every tet with a
+    /// negative signed volume has its corners 1 and 2 swapped. Surfaces that are not
+    /// closed and consistently wound are left as they are.
+    pub flip_inside_out: bool,
 }
 
 impl Default for ImportOptions {
     fn default() -> Self {
-        Self { scale: 1.0 }
+        Self {
+            scale: 1.0,
+            flip_inside_out: false,
+        }
     }
 }
 
@@ -272,7 +297,7 @@ impl std::error::Error for MeshError {}
 ///
 /// # Errors
 /// The reader's [`MeshError`] (see [`parse_gmsh`], [`parse_tetgen`], [`parse_vtk`],
-/// [`parse_obj`], [`parse_stl`]).
+/// [`parse_vtu`], [`parse_vtp`], [`parse_obj`], [`parse_stl`]).
 pub fn parse_mesh(
     bytes: &[u8],
     format: MeshFormat,
@@ -282,6 +307,8 @@ pub fn parse_mesh(
         MeshFormat::Gmsh => parse_gmsh(bytes, opts),
         MeshFormat::TetGen => parse_tetgen(bytes, None, None, opts),
         MeshFormat::VtkLegacy => parse_vtk(bytes, opts),
+        MeshFormat::Vtu => parse_vtu(bytes, opts),
+        MeshFormat::Vtp => parse_vtp(bytes, opts),
         MeshFormat::Obj => parse_obj(bytes, opts),
         MeshFormat::Stl => parse_stl(bytes, opts),
     }
@@ -320,7 +347,7 @@ pub fn load_mesh(path: &Path, opts: &ImportOptions) -> Result<MeshFile, MeshErro
     let Some(format) = MeshFormat::from_path(path) else {
         return Err(MeshError::new(
             Location::File,
-            "unknown mesh extension (expected .msh, .node, .ele, .face, .vtk, .obj or .stl)",
+            "unknown mesh extension (expected .msh, .node, .ele, .face, .vtk, .vtu, .vtp, .obj or .stl)",
         )
         .in_file(path));
     };
