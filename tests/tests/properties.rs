@@ -1648,11 +1648,11 @@ fn prop_sac_keeps_its_volume() {
 
 /// The measurement behind property 4's bands: the worst excess `|V / V0 − 1| − 6 p c`
 /// over `VISCERA_PROPTEST_CASES` (default 3000) cases of each property's family,
-/// grouped by sweeps per substep (1, 2–3, 4 and more). Ignored (about a minute in
+/// grouped by sweeps per substep (1, 2–3, 4 and more). Ignored (about two minutes in
 /// release): `cargo test --release -p viscera-tests --test properties
 /// volume_excess_by_sweeps -- --ignored --nocapture`.
 #[test]
-#[ignore = "measurement (about a minute in release)"]
+#[ignore = "measurement (about two minutes in release)"]
 fn volume_excess_by_sweeps() {
     use proptest::strategy::ValueTree;
     let n = std::env::var("VISCERA_PROPTEST_CASES")

@@ -33,9 +33,9 @@
 use super::build::{capacity, MeshBuilder};
 use super::split::{split_cell, vtk_wedge, Shape};
 use super::text::{err, parse_any_real, parse_coord, parse_int, show, Line, Result, Scanner};
+use super::vtk_xml::vtk_type_name;
 use super::{ImportOptions, Location, MeshError, MeshFile};
 use glam::Vec3;
-use std::borrow::Cow;
 
 /// Reads a VTK legacy file (see the [module docs](self)).
 ///
@@ -577,7 +577,7 @@ impl Reader<'_> {
                         at,
                         format!(
                             "cell {i} is a {} (type {t}) but has {} points",
-                            vtk_type_name(t),
+                            vtk_type_name(i128::from(t)),
                             cell.len()
                         ),
                     ))
@@ -592,7 +592,7 @@ impl Reader<'_> {
                         ),
                     ))
                 }
-                _ => b.skip(&vtk_type_name(t)),
+                _ => b.skip(&vtk_type_name(i128::from(t))),
             }
             i += 1;
             Ok(())
@@ -674,36 +674,4 @@ impl Reader<'_> {
             }
         }
     }
-}
-
-/// The name a skipped VTK cell type is counted under.
-fn vtk_type_name(t: i64) -> Cow<'static, str> {
-    Cow::Borrowed(match t {
-        0 => "empty_cell",
-        1 => "point1",
-        2 => "poly_vertex",
-        3 => "line2",
-        4 => "polyline",
-        6 => "triangle_strip",
-        7 => "polygon",
-        8 => "pixel",
-        9 => "quad4",
-        11 => "voxel",
-        12 => "hex8",
-        13 => "prism6",
-        14 => "pyramid5",
-        15 => "pentagonal_prism",
-        16 => "hexagonal_prism",
-        21 => "line3",
-        22 => "tri6",
-        23 => "quad8",
-        24 => "tet10",
-        25 => "hex20",
-        26 => "prism15",
-        27 => "pyramid13",
-        28 => "quad9",
-        29 => "hex27",
-        42 => "polyhedron",
-        _ => return Cow::Owned(format!("vtk_type{t}")),
-    })
 }
