@@ -55,7 +55,10 @@
 //! can also leave the band by plain physics: a 2 cm box of 1 N/m springs pulled by
 //! 100 N stretches to many times its volume, and the property tests draw such cases
 //! in the explicit and constraint modes, where no crumpling has been seen and a
-//! volume band would report loads, not faults.
+//! volume band would report loads, not faults. (The one collapse seen there, a
+//! loaded liver that the tet repair pushed to 0.27 of its volume, was fixed at its
+//! cause: the repair is suspended under loads, see
+//! [`crate::constraints::TetVolumes::repair`].)
 //!
 //! Contacts couple islands; an island that exploded can have pushed a neighbour's
 //! nodes within the same frame, and the neighbour then fails the check too and is
