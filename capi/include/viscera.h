@@ -69,6 +69,12 @@
 #define VISC_SPRING_MODE_VBD 2
 
 /**
+ * `ViscSettings::spring_mode`: implicit Euler by Newton's method with conjugate
+ * gradients on the same energy as block descent (unconditionally stable).
+ */
+#define VISC_SPRING_MODE_NEWTON 3
+
+/**
  * `ViscSettings::solver`: coloured Gauss–Seidel sweeps (the default).
  */
 #define VISC_SOLVER_GAUSS_SEIDEL 0
@@ -419,8 +425,8 @@ typedef struct {
      */
     uint32_t kernels;
     /**
-     * `VISC_SPRING_MODE_EXPLICIT`, `VISC_SPRING_MODE_CONSTRAINT` or
-     * `VISC_SPRING_MODE_VBD`.
+     * `VISC_SPRING_MODE_EXPLICIT`, `VISC_SPRING_MODE_CONSTRAINT`,
+     * `VISC_SPRING_MODE_VBD` or `VISC_SPRING_MODE_NEWTON`.
      */
     uint32_t spring_mode;
     /**

@@ -31,6 +31,9 @@ pub const VISC_SPRING_MODE_CONSTRAINT: u32 = 1;
 /// `ViscSettings::spring_mode`: vertex block descent, implicit Euler on the springs
 /// and tet volumes (unconditionally stable).
 pub const VISC_SPRING_MODE_VBD: u32 = 2;
+/// `ViscSettings::spring_mode`: implicit Euler by Newton's method with conjugate
+/// gradients on the same energy as block descent (unconditionally stable).
+pub const VISC_SPRING_MODE_NEWTON: u32 = 3;
 
 /// `ViscSettings::solver`: coloured Gauss–Seidel sweeps (the default).
 pub const VISC_SOLVER_GAUSS_SEIDEL: u32 = 0;
@@ -439,8 +442,8 @@ pub struct ViscSettings {
     pub dashpot: u32,
     /// `VISC_KERNELS_SCALAR` or `VISC_KERNELS_SIMD`.
     pub kernels: u32,
-    /// `VISC_SPRING_MODE_EXPLICIT`, `VISC_SPRING_MODE_CONSTRAINT` or
-    /// `VISC_SPRING_MODE_VBD`.
+    /// `VISC_SPRING_MODE_EXPLICIT`, `VISC_SPRING_MODE_CONSTRAINT`,
+    /// `VISC_SPRING_MODE_VBD` or `VISC_SPRING_MODE_NEWTON`.
     pub spring_mode: u32,
     /// `VISC_SOLVER_GAUSS_SEIDEL`, `VISC_SOLVER_JACOBI` or `VISC_SOLVER_HYBRID`.
     pub solver: u32,
@@ -466,6 +469,7 @@ impl From<&SolverSettings> for ViscSettings {
                 SpringMode::Explicit => VISC_SPRING_MODE_EXPLICIT,
                 SpringMode::Constraint => VISC_SPRING_MODE_CONSTRAINT,
                 SpringMode::Vbd => VISC_SPRING_MODE_VBD,
+                SpringMode::Newton => VISC_SPRING_MODE_NEWTON,
             },
             solver: match s.solver {
                 Solver::GaussSeidel => VISC_SOLVER_GAUSS_SEIDEL,
@@ -509,11 +513,12 @@ impl ViscSettings {
                 VISC_SPRING_MODE_EXPLICIT => SpringMode::Explicit,
                 VISC_SPRING_MODE_CONSTRAINT => SpringMode::Constraint,
                 VISC_SPRING_MODE_VBD => SpringMode::Vbd,
+                VISC_SPRING_MODE_NEWTON => SpringMode::Newton,
                 v => {
                     return Err(unknown(
                         "spring_mode",
                         v,
-                        "0 (EXPLICIT), 1 (CONSTRAINT), 2 (VBD)",
+                        "0 (EXPLICIT), 1 (CONSTRAINT), 2 (VBD), 3 (NEWTON)",
                     ))
                 }
             },

@@ -3,7 +3,8 @@
 //! spring with its dashpot, and a Maxwell branch), the law's static extension, the
 //! static sag of a hanging chain at one sweep of one substep per frame, and the
 //! stiff cases the explicit springs cannot take (1 MPa tets and springs at 0.1 s
-//! frames, a 1 ms haptic step); and bit identity on one and two threads.
+//! frames, a 1 ms haptic step); and bit identity on one and two threads. The last two
+//! run for Newton's method (`SpringMode::Newton`, the same energy) as well.
 
 use viscera::geometry::procedural::{box_tets, liver};
 use viscera::glam::Vec3;
@@ -189,7 +190,8 @@ fn a_spring_settles_at_the_laws_extension_at_one_sweep_per_frame() {
 /// explicit bound) hanging from a pinned node, one substep of one sweep per frame:
 /// it settles at the chain's static sag. The sweeps start from the motion without
 /// gravity, so the equilibrium is their fixed point whatever their number; the
-/// constraint mode at the same settings stops short of it (printed).
+/// constraint mode at the same settings stops short of it (printed). Newton's method
+/// (one iteration per frame, the same start) settles there too.
 #[test]
 fn a_stiff_chain_settles_at_its_static_sag_at_one_sweep_per_frame() {
     let k2 = 2.0e3_f32;
@@ -219,7 +221,7 @@ fn a_stiff_chain_settles_at_its_static_sag_at_one_sweep_per_frame() {
         .map(|i| f64::from(10 - i) * 0.001 * 9.81 / f64::from(k2))
         .sum();
     let mut sags = Vec::new();
-    for mode in [SpringMode::Vbd, SpringMode::Constraint] {
+    for mode in [SpringMode::Vbd, SpringMode::Constraint, SpringMode::Newton] {
         let mut w = build(mode);
         let top = w.positions()[9].z;
         for _ in 0..3000 {
@@ -243,6 +245,11 @@ fn a_stiff_chain_settles_at_its_static_sag_at_one_sweep_per_frame() {
         (sags[0] / want - 1.0).abs() < 1e-3,
         "vbd at the static sag: {} vs {want}",
         sags[0]
+    );
+    assert!(
+        (sags[2] / want - 1.0).abs() < 1e-3,
+        "newton at the static sag: {} vs {want}",
+        sags[2]
     );
 }
 
@@ -269,15 +276,19 @@ fn stiff_tissue_at_long_and_haptic_steps_stays_stable() {
         ..Material::liver()
     };
     let x_min = mesh.positions.iter().map(|p| p.x).fold(f32::MAX, f32::min);
-    for (frame_dt, frames) in [(0.1_f32, 100), (0.001, 2000)] {
+    let cases = [(0.1_f32, 100), (0.001, 2000)];
+    for ((frame_dt, frames), (mode, iterations)) in cases
+        .into_iter()
+        .flat_map(|c| [(c, (SpringMode::Vbd, 4)), (c, (SpringMode::Newton, 2))])
+    {
         let mut scene = SceneBuilder::new();
         let body = scene.solid("liver", &mesh, &material);
         scene.pin_where(body, |p| p.x < x_min + 0.03);
         scene.settings(SolverSettings {
             frame_dt,
             substeps: 1,
-            iterations: 4,
-            spring_mode: SpringMode::Vbd,
+            iterations,
+            spring_mode: mode,
             ..SolverSettings::default()
         });
         let (mut w, _) = scene.build().expect("valid");
@@ -307,7 +318,7 @@ fn stiff_tissue_at_long_and_haptic_steps_stays_stable() {
             .fold(0.0, f32::max);
         let (vol, ke) = (w.volume_ratio(0), w.kinetic_energy());
         println!(
-            "frame {frame_dt} s: faults {}, volume ratio {start:.4} -> {vol:.6}, farthest node \
+            "{mode:?}, frame {frame_dt} s: faults {}, volume ratio {start:.4} -> {vol:.6}, farthest node \
              from rest {:.3} mm, kinetic energy {ke:.2e} J (largest {ke_max:.2e} J)",
             w.fault_count(),
             1e3 * off
@@ -321,11 +332,17 @@ fn stiff_tissue_at_long_and_haptic_steps_stays_stable() {
     }
 }
 
-/// A box big enough that its colours are split over threads: the same bits on one
-/// and on two threads.
+/// A box big enough that its colours are split over threads (and that Newton's
+/// method computes on the pool): the same bits on one and on two threads.
 #[test]
 fn one_and_two_threads_give_the_same_bits() {
     let mesh = box_tets(Vec3::ZERO, Vec3::new(0.3, 0.3, 0.3), [36, 36, 36]);
+    for mode in [SpringMode::Vbd, SpringMode::Newton] {
+        same_bits_on_one_and_two_threads(&mesh, mode);
+    }
+}
+
+fn same_bits_on_one_and_two_threads(mesh: &viscera::geometry::TetMesh, mode: SpringMode) {
     let run = |threads: usize| {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
@@ -333,12 +350,12 @@ fn one_and_two_threads_give_the_same_bits() {
             .expect("pool");
         pool.install(|| {
             let mut scene = SceneBuilder::new();
-            let b = scene.solid("box", &mesh, &Material::soft_tissue());
+            let b = scene.solid("box", mesh, &Material::soft_tissue());
             scene.pin_where(b, |p| p.z < 1e-6);
             scene.settings(SolverSettings {
                 substeps: 1,
                 iterations: 2,
-                spring_mode: SpringMode::Vbd,
+                spring_mode: mode,
                 ..SolverSettings::default()
             });
             let (mut w, _) = scene.build().expect("valid");
@@ -354,7 +371,12 @@ fn one_and_two_threads_give_the_same_bits() {
         .zip(&mesh.positions)
         .map(|(a, b)| (*a - *b).length())
         .fold(0.0, f32::max);
-    println!("{} nodes, moved up to {moved:.2e} m", one.len());
+    println!("{mode:?}: {} nodes, moved up to {moved:.2e} m", one.len());
+    assert!(
+        mode != SpringMode::Newton
+            || mesh.tets.len() >= viscera::solver::integrator::newton::PARALLEL_ELEMENTS,
+        "set-up: Newton's elements are computed on the pool"
+    );
     assert!(moved > 1e-5, "set-up: it moves");
     assert!(
         one.iter()

@@ -102,7 +102,7 @@ fn support_tolerance(mode: SpringMode) -> f64 {
     match mode {
         SpringMode::Explicit => 1e-3,
         SpringMode::Constraint => 5e-3,
-        SpringMode::Vbd => 1e-3,
+        SpringMode::Vbd | SpringMode::Newton => 1e-3,
     }
 }
 

@@ -118,6 +118,7 @@ fn every_case_of_every_model_follows_the_rules() {
             Model::Method,
             Model::MethodConstraint,
             Model::MethodVbd,
+            Model::MethodNewton,
             Model::Msd,
         ] {
             check_rules(&run_case(name, model));
@@ -171,6 +172,7 @@ fn coincident_nodes_are_refused_with_the_nodes_named() {
         Model::Method,
         Model::MethodConstraint,
         Model::MethodVbd,
+        Model::MethodNewton,
         Model::Msd,
     ] {
         let r = run_case("coincident_nodes", model);
@@ -201,6 +203,7 @@ fn the_converged_reference_is_converged() {
         Model::Method,
         Model::MethodConstraint,
         Model::MethodVbd,
+        Model::MethodNewton,
         Model::Msd,
     ] {
         let d = reference_spread("ordinary", model, REFERENCE_SUBSTEP).expect("no fault");

@@ -33,12 +33,16 @@
 //!
 //!     cargo run --release --manifest-path bench/peer/Cargo.toml -- [--sizes 650,3k,10k,100k]
 //!         [--seconds 3] [--ref-substeps 320] [--ref-iterations 64]
-//!         [--viscera-substeps 5,10,20] [--vbd 1x2,2x2,4x4] [--rapier-iterations 4,8,16] [--young E]
+//!         [--viscera-substeps 5,10,20] [--vbd 1x2,2x2,4x4] [--newton 1x2] [--ref-newton 4x3] [--rapier-iterations 4,8,16] [--young E]
 //!         [--no-fem] [--no-rapier]
 //!
 //! `--vbd` adds viscera rows in block descent (`SpringMode::Vbd`, substeps × sweeps),
 //! judged against the same (explicit) reference: a settled beam is the static
-//! equilibrium whichever integrator reached it.
+//! equilibrium whichever integrator reached it. `--newton` adds rows in Newton's
+//! method (`SpringMode::Newton`, substeps × Newton iterations) the same way;
+//! `--ref-newton SxI` makes the reference a Newton run instead of the explicit one
+//! (for sizes where the explicit reference takes too long, and to judge the Newton
+//! rows against their own converged run).
 //!
 //! Defaults: `--sizes 650`, the rest as shown. `--no-rapier` runs viscera alone.
 
@@ -306,8 +310,10 @@ fn run_rapier(
 }
 
 /// The options this tool takes: those followed by a value, then the flags.
-const VALUED: [&str; 8] = [
+const VALUED: [&str; 10] = [
     "--vbd",
+    "--ref-newton",
+    "--newton",
     "--sizes",
     "--seconds",
     "--ref-substeps",
@@ -358,6 +364,7 @@ fn list<T: std::str::FromStr>(
 ) -> Result<Vec<T>, String> {
     let raw: String = arg(args, name)?.unwrap_or_else(|| default.to_string());
     raw.split(',')
+        .filter(|v| !v.trim().is_empty())
         .map(|v| {
             v.trim()
                 .parse()
@@ -407,7 +414,7 @@ fn row(engine: &str, config: &str, nodes: usize, r: Run, reference: f64, viscera
 }
 
 const USAGE: &str = "viscera-peer [--sizes 650,3k,10k,100k] [--seconds 3] [--ref-substeps 320] \
-[--ref-iterations 64] [--viscera-substeps 5,10,20] [--vbd 1x2,2x2,4x4] [--rapier-iterations 4,8,16] \
+[--ref-iterations 64] [--viscera-substeps 5,10,20] [--vbd 1x2,2x2,4x4] [--newton 1x2] [--ref-newton 4x3] [--rapier-iterations 4,8,16] \
 [--young E] [--no-fem] [--no-rapier]";
 
 fn main() {
@@ -442,20 +449,27 @@ fn run(args: &[String]) -> Result<usize, String> {
     let ref_iterations: usize = arg(args, "--ref-iterations")?.unwrap_or(64);
     let vsub: Vec<u32> = list(args, "--viscera-substeps", "5,10,20")?;
     let rit: Vec<usize> = list(args, "--rapier-iterations", "4,8,16")?;
-    let vbd: Vec<String> = list(args, "--vbd", "1x2,2x2,4x4")?;
-    let vbd: Vec<(u32, u32)> = vbd
-        .iter()
-        .filter(|v| !v.is_empty())
-        .map(|v| {
-            let bad = || format!("--vbd: cannot read `{v}` (SUBSTEPSxSWEEPS, e.g. 2x2)");
-            let (a, c) = v.split_once('x').ok_or_else(bad)?;
-            let (a, c): (u32, u32) = (a.parse().map_err(|_| bad())?, c.parse().map_err(|_| bad())?);
-            if !(1..=100_000).contains(&a) || !(1..=1000).contains(&c) {
-                return Err(format!("--vbd {v}: substeps in 1..=100000, sweeps in 1..=1000"));
-            }
-            Ok((a, c))
-        })
-        .collect::<Result<_, String>>()?;
+    let settings_list = |flag: &str, default: &str| -> Result<Vec<(u32, u32)>, String> {
+        list::<String>(args, flag, default)?
+            .iter()
+            .filter(|v| !v.is_empty())
+            .map(|v| {
+                let bad = || format!("{flag}: cannot read `{v}` (SUBSTEPSxSWEEPS, e.g. 2x2)");
+                let (a, c) = v.split_once('x').ok_or_else(bad)?;
+                let (a, c): (u32, u32) =
+                    (a.parse().map_err(|_| bad())?, c.parse().map_err(|_| bad())?);
+                if !(1..=100_000).contains(&a) || !(1..=1000).contains(&c) {
+                    return Err(format!(
+                        "{flag} {v}: substeps in 1..=100000, sweeps in 1..=1000"
+                    ));
+                }
+                Ok((a, c))
+            })
+            .collect()
+    };
+    let vbd = settings_list("--vbd", "1x2,2x2,4x4")?;
+    let newton = settings_list("--newton", "")?;
+    let ref_newton = settings_list("--ref-newton", "")?.first().copied();
     let with_fem = !args.iter().any(|a| a == "--no-fem");
     let with_rapier = !args.iter().any(|a| a == "--no-rapier");
     let mut young: Option<f32> = arg(args, "--young")?;
@@ -509,11 +523,20 @@ fn run(args: &[String]) -> Result<usize, String> {
     for size in sizes {
         let b = beam(size);
         let n = b.mesh.positions.len();
-        let (vref, masses) = run_viscera(&b, ref_substeps, seconds);
+        let ((vref, masses), label) = match ref_newton {
+            Some((s, it)) => (
+                run_viscera_in(&b, SpringMode::Newton, s, it, seconds),
+                format!("ref newton {s}x{it}"),
+            ),
+            None => (
+                run_viscera(&b, ref_substeps, seconds),
+                format!("ref {ref_substeps}x4"),
+            ),
+        };
         // The reference is judged by its own speed (its sag is the yardstick).
         flagged += usize::from(row(
             "viscera",
-            &format!("ref {ref_substeps}x4"),
+            &label,
             n,
             vref,
             vref.sag,
@@ -530,16 +553,21 @@ fn run(args: &[String]) -> Result<usize, String> {
                 vref.sag,
             ));
         }
-        for &(s, it) in &vbd {
-            let (r, _) = run_viscera_in(&b, SpringMode::Vbd, s, it, seconds);
-            flagged += usize::from(row(
-                "viscera",
-                &format!("vbd {s}x{it}"),
-                n,
-                r,
-                vref.sag,
-                vref.sag,
-            ));
+        for (mode, name, list) in [
+            (SpringMode::Vbd, "vbd", &vbd),
+            (SpringMode::Newton, "newton", &newton),
+        ] {
+            for &(s, it) in list {
+                let (r, _) = run_viscera_in(&b, mode, s, it, seconds);
+                flagged += usize::from(row(
+                    "viscera",
+                    &format!("{name} {s}x{it}"),
+                    n,
+                    r,
+                    vref.sag,
+                    vref.sag,
+                ));
+            }
         }
         if !with_rapier {
             continue;

@@ -110,18 +110,22 @@ pub enum Model {
     MethodConstraint,
     /// The method with vertex block descent ([`crate::SpringMode::Vbd`]).
     MethodVbd,
+    /// The method with Newton's method on implicit Euler
+    /// ([`crate::SpringMode::Newton`]).
+    MethodNewton,
     /// The conventional mass-spring model: springs only.
     Msd,
 }
 
 impl Model {
-    /// `method`, `method-constraint` or `msd`.
+    /// `method`, `method-constraint`, `method-vbd`, `method-newton` or `msd`.
     #[must_use]
     pub fn name(self) -> &'static str {
         match self {
             Self::Method => "method",
             Self::MethodConstraint => "method-constraint",
             Self::MethodVbd => "method-vbd",
+            Self::MethodNewton => "method-newton",
             Self::Msd => "msd",
         }
     }
@@ -256,6 +260,7 @@ pub fn stress_matrix() -> Vec<CaseResult> {
             Model::Method,
             Model::MethodConstraint,
             Model::MethodVbd,
+            Model::MethodNewton,
             Model::Msd,
         ] {
             out.push(run_case(name, model));
@@ -302,7 +307,7 @@ pub fn pulled_and_released(
 
 fn for_model(m: Material, model: Model) -> Material {
     match model {
-        Model::Method | Model::MethodConstraint | Model::MethodVbd => m,
+        Model::Method | Model::MethodConstraint | Model::MethodVbd | Model::MethodNewton => m,
         Model::Msd => Material {
             strain_limit: None,
             volume_compliance: None,
@@ -698,13 +703,15 @@ pub fn run_case(name: &'static str, model: Model) -> CaseResult {
 }
 
 /// The case's plan with the model's settings: `method-constraint` puts the springs
-/// in the projection, `method-vbd` solves them by block descent; every model keeps the scene's substep policy (adaptive
+/// in the projection, `method-vbd` solves them by block descent, `method-newton` by
+/// Newton's method; every model keeps the scene's substep policy (adaptive
 /// substepping up to `max_substeps`).
 fn plan_for(name: &str, model: Model) -> Result<Plan, String> {
     let mut p = plan(name, model)?;
     let mode = match model {
         Model::MethodConstraint => Some(crate::SpringMode::Constraint),
         Model::MethodVbd => Some(crate::SpringMode::Vbd),
+        Model::MethodNewton => Some(crate::SpringMode::Newton),
         Model::Method | Model::Msd => None,
     };
     if let Some(spring_mode) = mode {
@@ -846,7 +853,7 @@ pub const REFERENCE_SUBSTEP: f32 = 1.0 / 3840.0;
 /// How close to converged a model's reference is required to be, as a share of the
 /// tolerance: its end state may move by at most this much from [`REFERENCE_SUBSTEP`]
 /// to half of it (`tests/tests/stress.rs`, `the_converged_reference_is_converged`).
-/// 0.6 for every model but `method-vbd`, 0.9 for it: backward Euler is first order and
+/// 0.6 for every model but the two backward-Euler ones, `method-vbd` and `method-newton`, 0.9 for them: backward Euler is first order and
 /// damps a mode of frequency `ω` at the rate `ω² Δt / 2`, so its ordinary box moved
 /// 1.35 mm (0.82 of the tolerance) from 64 to 128 substeps a frame, and finer
 /// references are worse in `f32` (its steps of `Δt² a` reach the positions'
@@ -855,7 +862,7 @@ pub const REFERENCE_SUBSTEP: f32 = 1.0 / 3840.0;
 #[must_use]
 pub fn reference_share(model: Model) -> f32 {
     match model {
-        Model::MethodVbd => 0.9,
+        Model::MethodVbd | Model::MethodNewton => 0.9,
         Model::Method | Model::MethodConstraint | Model::Msd => 0.6,
     }
 }

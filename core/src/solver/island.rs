@@ -96,6 +96,9 @@ pub struct Island {
     /// The node colouring and adjacency of [`crate::SpringMode::Vbd`] (made on the
     /// first step in that mode).
     pub block_descent: super::integrator::block_descent::BlockDescent,
+    /// The node adjacency and scratch of [`crate::SpringMode::Newton`] (made on the
+    /// first step in that mode).
+    pub newton: super::integrator::newton::Newton,
     /// The stages it needs.
     pub plan: IslandPlan,
     /// Each node's springs (for gathering per-spring forces per node).
@@ -162,6 +165,7 @@ impl Island {
         self.dashpot_split.made_for = None;
         self.spring_constraints.clear();
         self.block_descent.clear();
+        self.newton.clear();
         self.asleep = false;
         self.still_frames = 0;
     }

@@ -54,12 +54,19 @@ pub enum SpringMode {
     /// adaptive substepping, [`Dashpot`] has no effect; strain limits, surface
     /// volumes, attachments and contacts stay projections after each sweep.
     Vbd,
+    /// Implicit Euler by Newton's method: the same energy as [`SpringMode::Vbd`],
+    /// each sweep one Newton iteration over all the island's nodes at once, its
+    /// linear system solved by preconditioned conjugate gradients and its step
+    /// chosen by a line search on the energy (see
+    /// [`crate::solver::integrator::newton`]). Unconditionally stable, no adaptive
+    /// substepping; the same projections after each iteration as block descent.
+    Newton,
 }
 
 pub use crate::constraints::sweep::{Kernels, Solver, HYBRID_MIN_COLOUR};
 
 crate::names::settings_names!(Dashpot, "dashpot mode", [Auto => "auto", Implicit => "implicit", Explicit => "explicit"]);
-crate::names::settings_names!(SpringMode, "spring mode", [Explicit => "explicit", Constraint => "constraint", Vbd => "vbd"]);
+crate::names::settings_names!(SpringMode, "spring mode", [Explicit => "explicit", Constraint => "constraint", Vbd => "vbd", Newton => "newton"]);
 
 /// How a frame is advanced.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -130,7 +130,7 @@ impl System {
             guards.speed_bound,
             frame,
             &watch.verdicts,
-            settings.spring_mode == SpringMode::Vbd,
+            matches!(settings.spring_mode, SpringMode::Vbd | SpringMode::Newton),
             faults,
         );
         self.energy = watch;

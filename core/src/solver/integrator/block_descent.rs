@@ -111,6 +111,30 @@ pub struct NodeSpring {
     pub b1: f32,
 }
 
+impl NodeSpring {
+    /// Spring `s` of `springs` as the node at its other end from `other` sees it.
+    #[must_use]
+    pub fn of(springs: &crate::data::Springs, s: usize, other: u32) -> Self {
+        let (k1, k2) = (springs.k1[s], springs.k2[s]);
+        let e_star = if k1 <= 0.0 {
+            0.0
+        } else if k2 <= 0.0 {
+            f32::INFINITY
+        } else {
+            (k2 / (3.0 * k1)).sqrt()
+        };
+        NodeSpring {
+            other,
+            spring: s as u32,
+            rest: springs.rest_lengths[s],
+            k1,
+            k2,
+            e_star,
+            b1: springs.b1[s],
+        }
+    }
+}
+
 /// One tet as one of its corners sees it.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct NodeTet {
@@ -226,25 +250,9 @@ impl BlockDescent {
         let mut fill = count.clone();
         let mut node_springs = vec![NodeSpring::default(); count[n] as usize];
         for (s, (&i, &j)) in a.iter().zip(b).enumerate() {
-            let (k1, k2) = (springs.k1[s], springs.k2[s]);
-            let e_star = if k1 <= 0.0 {
-                0.0
-            } else if k2 <= 0.0 {
-                f32::INFINITY
-            } else {
-                (k2 / (3.0 * k1)).sqrt()
-            };
             for (k, other) in [(i, j), (j, i)] {
                 let at = &mut fill[k as usize];
-                node_springs[*at as usize] = NodeSpring {
-                    other,
-                    spring: s as u32,
-                    rest: springs.rest_lengths[s],
-                    k1,
-                    k2,
-                    e_star,
-                    b1: springs.b1[s],
-                };
+                node_springs[*at as usize] = NodeSpring::of(springs, s, other);
                 *at += 1;
             }
         }
@@ -588,20 +596,41 @@ pub(super) fn reset(fr: &Frame, vw: &mut Views<'_>) {
     }
 }
 
-/// What one node's step reads.
-struct Ctx<'a> {
-    isl: &'a Island,
-    x0: &'a [Vec3],
-    y: &'a [Vec3],
-    m: &'a [f32],
-    w: &'a [f32],
-    inv_h: f32,
-    inv_h2: f32,
+/// What one node's step reads (and [`super::newton`]'s iterations).
+pub(super) struct Ctx<'a> {
+    pub(super) isl: &'a Island,
+    pub(super) x0: &'a [Vec3],
+    pub(super) y: &'a [Vec3],
+    pub(super) m: &'a [f32],
+    pub(super) w: &'a [f32],
+    pub(super) inv_h: f32,
+    pub(super) inv_h2: f32,
+}
+
+impl<'a> Ctx<'a> {
+    /// The island's context for substeps of length `dt`: the substep's start
+    /// positions and prediction, the node masses and inverse masses.
+    pub(super) fn new(
+        isl: &'a Island,
+        [x0, y]: [&'a [Vec3]; 2],
+        [m, w]: [&'a [f32]; 2],
+        dt: f32,
+    ) -> Self {
+        Ctx {
+            isl,
+            x0,
+            y,
+            m,
+            w,
+            inv_h: 1.0 / dt,
+            inv_h2: 1.0 / (dt * dt),
+        }
+    }
 }
 
 /// The law's tension and slope at extension `e` (see [`NodeSpring::e_star`]).
 #[inline]
-fn law(e: f32, s: &NodeSpring) -> (f32, f32) {
+pub(super) fn law(e: f32, s: &NodeSpring) -> (f32, f32) {
     if s.k1 <= 0.0 {
         return (s.k2 * e, s.k2);
     }
@@ -726,7 +755,12 @@ fn node_step(c: &Ctx<'_>, x: &[Vec3], i: usize, slot: usize) -> (Vec3, bool) {
 /// [`CONTACT_SHARE`] of the gap with no other force, capped by the contacts'
 /// `1/compliance`.
 #[inline]
-fn contact_term(c: &Ctx<'_>, cap: f32, x: &[Vec3], e: &NodeContact) -> Option<(f32, Vec3, f32)> {
+pub(super) fn contact_term(
+    c: &Ctx<'_>,
+    cap: f32,
+    x: &[Vec3],
+    e: &NodeContact,
+) -> Option<(f32, Vec3, f32)> {
     let (p, w) = (e.p as usize, c.w);
     let xp = x[p];
     // `n` the unit direction the gap grows along, `s` the signed distance.
@@ -796,15 +830,7 @@ pub(super) fn project(fr: &Frame, isl: &mut Island, vw: &mut Views<'_>) {
     let mut steps = std::mem::take(&mut isl.block_descent.steps);
     let mut inverted = false;
     {
-        let c = Ctx {
-            isl,
-            x0: vw.xp,
-            y: vw.pred,
-            m: vw.m,
-            w: vw.w,
-            inv_h: 1.0 / fr.dt,
-            inv_h2: 1.0 / (fr.dt * fr.dt),
-        };
+        let c = Ctx::new(isl, [vw.xp, vw.pred], [vw.m, vw.w], fr.dt);
         let bd = &isl.block_descent;
         let w = vw.w;
         for col in bd.colours.windows(2) {

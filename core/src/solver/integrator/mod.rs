@@ -14,6 +14,10 @@
 //! | `internal_forces`, read-outs | the law's and the Maxwell branches' forces at the current state | nothing (their forces are in the recorded impulses) | the law's, the Maxwell branches' and the tets' forces at the current state |
 //! | `explicit_slopes`, stability | the law's slope now and at worst | only the Maxwell branches (nothing else is explicit) | nothing (nothing is explicit) |
 //!
+//! [`SpringMode::Newton`] ([`newton`]) shares every stage with block descent except
+//! `project`: there each sweep is one Newton iteration on the same energy over all
+//! the island's nodes at once (conjugate gradients, then a line search).
+//!
 //! The rest of a substep (external forces, node damping, the prediction itself, the
 //! other constraints, the velocity update) is the same for every integrator and lives
 //! in [`super::step`].
@@ -26,6 +30,7 @@
 pub mod block_descent;
 pub mod constraint;
 pub mod explicit;
+pub mod newton;
 
 use super::bound::Slope;
 use super::island::Island;
@@ -40,13 +45,13 @@ pub(super) fn prepare(sys: &mut System, settings: &SolverSettings, dt: f32) {
     match settings.spring_mode {
         SpringMode::Explicit => explicit::prepare(sys, settings.dashpot, dt),
         SpringMode::Constraint => constraint::prepare(sys),
-        SpringMode::Vbd => block_descent::prepare(sys),
+        SpringMode::Vbd | SpringMode::Newton => block_descent::prepare(sys),
     }
 }
 
 /// Each substep, after the attachments' targets moved to the substep's.
 pub(super) fn targets(sys: &mut System, mode: SpringMode) {
-    if mode == SpringMode::Vbd {
+    if matches!(mode, SpringMode::Vbd | SpringMode::Newton) {
         block_descent::targets(sys);
     }
 }
@@ -58,7 +63,7 @@ pub(super) fn forces(fr: &Frame, isl: &mut Island, vw: &mut Views<'_>) {
     match fr.mode {
         SpringMode::Explicit => explicit::forces(fr, isl, vw),
         SpringMode::Constraint => constraint::forces(fr, isl, vw),
-        SpringMode::Vbd => block_descent::forces(fr, isl, vw),
+        SpringMode::Vbd | SpringMode::Newton => block_descent::forces(fr, isl, vw),
     }
 }
 
@@ -68,7 +73,7 @@ pub(super) fn reset(fr: &Frame, isl: &mut Island, vw: &mut Views<'_>) {
     match fr.mode {
         SpringMode::Explicit => {}
         SpringMode::Constraint => constraint::reset(isl),
-        SpringMode::Vbd => block_descent::reset(fr, vw),
+        SpringMode::Vbd | SpringMode::Newton => block_descent::reset(fr, vw),
     }
 }
 
@@ -79,13 +84,14 @@ pub(super) fn project(fr: &Frame, isl: &mut Island, vw: &mut Views<'_>) {
         SpringMode::Explicit => {}
         SpringMode::Constraint => constraint::project(fr, isl, vw),
         SpringMode::Vbd => block_descent::project(fr, isl, vw),
+        SpringMode::Newton => newton::project(fr, isl, vw),
     }
 }
 
 /// Whether the integrator holds the tet volumes itself (as energies), so that the
 /// sweep's own tet-volume projection is skipped.
 pub(super) fn owns_tet_volumes(mode: SpringMode) -> bool {
-    mode == SpringMode::Vbd
+    matches!(mode, SpringMode::Vbd | SpringMode::Newton)
 }
 
 /// The springs' share of the internal force on the island's nodes (N), added to `out`
@@ -100,7 +106,7 @@ pub(super) fn internal_forces(
     match mode {
         SpringMode::Explicit => explicit::internal_forces(isl, x, v, out),
         SpringMode::Constraint => {}
-        SpringMode::Vbd => block_descent::internal_forces(isl, x, v, out),
+        SpringMode::Vbd | SpringMode::Newton => block_descent::internal_forces(isl, x, v, out),
     }
 }
 
@@ -110,6 +116,6 @@ pub(super) fn explicit_slopes(mode: SpringMode) -> (Slope, Slope, bool) {
     match mode {
         SpringMode::Explicit => (Slope::Current, Slope::Worst, true),
         SpringMode::Constraint => (Slope::MaxwellOnly, Slope::MaxwellOnly, false),
-        SpringMode::Vbd => (Slope::Implicit, Slope::Implicit, false),
+        SpringMode::Vbd | SpringMode::Newton => (Slope::Implicit, Slope::Implicit, false),
     }
 }
