@@ -93,7 +93,11 @@ fn indices(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<(Vec<u32>, Vec<usize>
 /// A shape as `(a, b)` text.
 fn shape_text(s: &[usize]) -> String {
     let parts: Vec<String> = s.iter().map(ToString::to_string).collect();
-    format!("({})", parts.join(", "))
+    if parts.len() == 1 {
+        format!("({},)", parts[0])
+    } else {
+        format!("({})", parts.join(", "))
+    }
 }
 
 /// Points from an `(n, 3)` array (m). An empty array of any shape is no points.
