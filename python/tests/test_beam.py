@@ -62,7 +62,7 @@ def cli_beam(cli, tmp_path, frames=FRAMES):
     scene.write_text(SCENE.format(frames=frames))
     out = tmp_path / "vtk"
     subprocess.run(
-        [cli, "run", "--file", str(scene), "--frames", str(frames), "--vtk", str(out)],
+        [cli, "run", str(scene), "--frames", str(frames), "--vtk", str(out)],
         check=True,
         capture_output=True,
     )
@@ -70,11 +70,10 @@ def cli_beam(cli, tmp_path, frames=FRAMES):
 
 
 def last_volume_file(out, frames):
-    files = sorted(p for p in out.rglob("*.vtk") if "beam" in p.name and f"{frames:05d}" in p.name)
-    # The solid's volume file (tets) of the last frame.
-    tet_files = [p for p in files if "tetra" in meshio.read(str(p)).cells_dict]
-    assert tet_files, sorted(out.rglob("*"))
-    return meshio.read(str(tet_files[0]))
+    """The solid's tets and fields at the last frame (output::volume's file)."""
+    path = out / f"beam_volume_{frames:05d}.vtk"
+    assert path.exists(), sorted(p.name for p in out.iterdir())
+    return meshio.read(str(path))
 
 
 def test_beam_from_arrays_matches_the_command_bit_for_bit(cli, tmp_path):
@@ -85,6 +84,11 @@ def test_beam_from_arrays_matches_the_command_bit_for_bit(cli, tmp_path):
     assert ref.points.shape == got.shape
     # The command writes each float32 as its shortest decimal: read back exactly.
     np.testing.assert_array_equal(ref.points.astype(np.float32), got)
+    np.testing.assert_array_equal(ref.point_data["velocity"].astype(np.float32), world.velocities())
+    # The per-tet volume ratios: the command's (its VTK writer's own f32 sums) and
+    # the bindings' (f64), in the same tet order, agree to f32 rounding.
+    np.testing.assert_array_equal(ref.cells_dict["tetra"], world.body_tets(0))
+    np.testing.assert_allclose(world.tet_volume_ratios(0), ref.cell_data["volume_ratio"][0].ravel(), rtol=2e-5)
 
 
 def test_beam_sags_under_gravity():

@@ -125,7 +125,7 @@ def test_world_inputs_are_checked():
         w.advance()
     with pytest.raises(viscera.WrongStateError, match="no drives"):
         w.drive_force(0)
-    with pytest.raises(viscera.OverflowError if hasattr(viscera, "OverflowError") else OverflowError):
+    with pytest.raises(OverflowError):
         w.step_n(-1)
     # The world still works after every refusal.
     w.step()
