@@ -17,9 +17,9 @@ use viscera::glam::Vec3;
 /// `numpy.asarray(obj)` and its dtype's kind letter (`f`, `i`, `u`, `b`, ...).
 fn asarray<'py>(obj: &Bound<'py, PyAny>, what: &str) -> PyResult<(Bound<'py, PyAny>, char)> {
     let np = obj.py().import("numpy")?;
-    let arr = np.call_method1("asarray", (obj,)).map_err(|e| {
-        PyTypeError::new_err(format!("{what}: cannot be read as an array ({e})"))
-    })?;
+    let arr = np
+        .call_method1("asarray", (obj,))
+        .map_err(|e| PyTypeError::new_err(format!("{what}: cannot be read as an array ({e})")))?;
     let kind: String = arr.getattr("dtype")?.getattr("kind")?.extract()?;
     Ok((arr, kind.chars().next().unwrap_or('?')))
 }
@@ -116,7 +116,10 @@ pub(crate) fn points(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<Vec3>> 
 }
 
 /// Index tuples from an `(m, K)` integer array. An empty array is none.
-pub(crate) fn tuples<const K: usize>(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<[u32; K]>> {
+pub(crate) fn tuples<const K: usize>(
+    obj: &Bound<'_, PyAny>,
+    what: &str,
+) -> PyResult<Vec<[u32; K]>> {
     let (v, s) = indices(obj, what)?;
     if v.is_empty() {
         return Ok(Vec::new());
@@ -127,7 +130,9 @@ pub(crate) fn tuples<const K: usize>(obj: &Bound<'_, PyAny>, what: &str) -> PyRe
             shape_text(&s)
         )));
     }
-    Ok(v.chunks_exact(K).map(|c| std::array::from_fn(|k| c[k])).collect())
+    Ok(v.chunks_exact(K)
+        .map(|c| std::array::from_fn(|k| c[k]))
+        .collect())
 }
 
 /// A list of node indices from a 1-D integer array (or a single integer).

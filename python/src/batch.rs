@@ -154,7 +154,10 @@ impl PyBatch {
             .iter()
             .map(|m| {
                 let g = crate::world::lock(py, m)?;
-                Ok(crate::arrays::flat3_array(py, g.world().nodes().positions_flat()))
+                Ok(crate::arrays::flat3_array(
+                    py,
+                    g.world().nodes().positions_flat(),
+                ))
             })
             .collect()
     }

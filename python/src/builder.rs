@@ -147,7 +147,12 @@ impl PyBuilder {
     /// `compliance` (m/N, 0 hard). Planes are numbered in the order they are added
     /// (`World.set_plane_offset`).
     #[pyo3(signature = (normal, offset, compliance = 0.0))]
-    fn add_plane(&mut self, normal: &Bound<'_, PyAny>, offset: f32, compliance: f32) -> PyResult<()> {
+    fn add_plane(
+        &mut self,
+        normal: &Bound<'_, PyAny>,
+        offset: f32,
+        compliance: f32,
+    ) -> PyResult<()> {
         guard(|| {
             let n = arrays::vec3(normal, "normal")?;
             self.scene.plane(n, offset, compliance);
@@ -170,7 +175,12 @@ impl PyBuilder {
     /// Contact compliance (m/N, 0 hard) and Coulomb friction coefficients (static ≥
     /// dynamic ≥ 0) for every contact of the scene (default: hard, frictionless).
     #[pyo3(signature = (compliance = 0.0, static_friction = 0.0, dynamic_friction = 0.0))]
-    fn set_contact(&mut self, compliance: f32, static_friction: f32, dynamic_friction: f32) -> PyResult<()> {
+    fn set_contact(
+        &mut self,
+        compliance: f32,
+        static_friction: f32,
+        dynamic_friction: f32,
+    ) -> PyResult<()> {
         guard(|| {
             self.scene.contact_params(ContactParams {
                 compliance,

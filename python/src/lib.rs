@@ -3,13 +3,13 @@
 //! The Python package `viscera` (python/viscera) re-exports everything here. By
 //! concern:
 //!
-//! - [`errors`]: the exception classes and the guard that turns panics into them;
-//! - [`arrays`]: numpy arrays in (checked shapes, dtypes, indices) and out;
-//! - [`params`]: `Material`, `Tissue`, `Settings`, `Pose`;
-//! - [`builder`]: `SceneBuilder`, scenes from arrays;
-//! - [`world`]: `World`, stepping, reading state, driving nodes and tools;
-//! - [`batch`]: `Batch`, many worlds stepped in parallel with the GIL released;
-//! - [`mesh`]: mesh files in and out (`load_mesh`, `save_mesh`, `write_vtu`, ...).
+//! - `errors`: the exception classes and the guard that turns panics into them;
+//! - `arrays`: numpy arrays in (checked shapes, dtypes, indices) and out;
+//! - `params`: `Material`, `Tissue`, `Settings`, `Pose`;
+//! - `builder`: `SceneBuilder`, scenes from arrays;
+//! - `world`: `World`, stepping, reading state, driving nodes and tools;
+//! - `batch`: `Batch`, many worlds stepped in parallel with the GIL released;
+//! - `mesh`: mesh files in and out (`load_mesh`, `save_mesh`, `write_vtu`, ...).
 //!
 //! docs/python.md is the user's guide.
 

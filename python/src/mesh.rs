@@ -175,7 +175,10 @@ fn check_indices<const K: usize>(v: &[[u32; K]], n: usize, what: &str) -> PyResu
     Ok(())
 }
 
-fn write_file(path: &PathBuf, f: impl FnOnce(&mut std::io::BufWriter<std::fs::File>) -> std::io::Result<()>) -> PyResult<()> {
+fn write_file(
+    path: &PathBuf,
+    f: impl FnOnce(&mut std::io::BufWriter<std::fs::File>) -> std::io::Result<()>,
+) -> PyResult<()> {
     let run = || -> std::io::Result<()> {
         let file = std::fs::File::create(path)?;
         let mut w = std::io::BufWriter::new(file);
@@ -190,7 +193,12 @@ fn write_file(path: &PathBuf, f: impl FnOnce(&mut std::io::BufWriter<std::fs::Fi
 /// (default), `"appended"`, `"appended_zlib"`.
 #[pyfunction]
 #[pyo3(signature = (path, positions, tets, encoding = "binary_zlib"))]
-fn write_vtu(path: PathBuf, positions: &Bound<'_, PyAny>, tets: &Bound<'_, PyAny>, encoding: &str) -> PyResult<()> {
+fn write_vtu(
+    path: PathBuf,
+    positions: &Bound<'_, PyAny>,
+    tets: &Bound<'_, PyAny>,
+    encoding: &str,
+) -> PyResult<()> {
     let enc = self::encoding(encoding)?;
     let positions = arrays::points(positions, "positions")?;
     let tets = arrays::tuples::<4>(tets, "tets")?;
@@ -205,7 +213,12 @@ fn write_vtu(path: PathBuf, positions: &Bound<'_, PyAny>, tets: &Bound<'_, PyAny
 /// (m), `triangles` `(t, 3)`, `encoding` as for `write_vtu`.
 #[pyfunction]
 #[pyo3(signature = (path, positions, triangles, encoding = "binary_zlib"))]
-fn write_vtp(path: PathBuf, positions: &Bound<'_, PyAny>, triangles: &Bound<'_, PyAny>, encoding: &str) -> PyResult<()> {
+fn write_vtp(
+    path: PathBuf,
+    positions: &Bound<'_, PyAny>,
+    triangles: &Bound<'_, PyAny>,
+    encoding: &str,
+) -> PyResult<()> {
     let enc = self::encoding(encoding)?;
     let positions = arrays::points(positions, "positions")?;
     let triangles = arrays::tuples::<3>(triangles, "triangles")?;

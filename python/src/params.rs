@@ -33,13 +33,15 @@ fn limit_out(l: Option<StrainLimit>) -> Option<Limit> {
 
 /// The material preset called `name`, or an error listing the names.
 fn material_preset(name: &str) -> PyResult<Material> {
-    Preset::from_name(name).map(Preset::material).ok_or_else(|| {
-        let known: Vec<&str> = Preset::ALL.iter().map(|p| p.name()).collect();
-        invalid(format!(
-            "unknown material preset '{name}'; known: {}",
-            known.join(", ")
-        ))
-    })
+    Preset::from_name(name)
+        .map(Preset::material)
+        .ok_or_else(|| {
+            let known: Vec<&str> = Preset::ALL.iter().map(|p| p.name()).collect();
+            invalid(format!(
+                "unknown material preset '{name}'; known: {}",
+                known.join(", ")
+            ))
+        })
 }
 
 /// The tissue preset called `name`, or an error listing the names.
@@ -338,7 +340,9 @@ impl PyTissue {
                     *s = sh.unwrap_or(*s);
                     *b = bu.unwrap_or(*b);
                 }
-                (_, Some(shear), Some(bulk)) => t.elasticity = Elasticity::ShearBulk { shear, bulk },
+                (_, Some(shear), Some(bulk)) => {
+                    t.elasticity = Elasticity::ShearBulk { shear, bulk }
+                }
                 _ => return Err(invalid("tissue: shear and bulk go together (give both)")),
             }
         }

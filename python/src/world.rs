@@ -9,7 +9,9 @@
 //! `InternalError`, as the state may be half-changed.
 
 use crate::arrays;
-use crate::errors::{guard, invalid, panic_message, range, state, world_error, InternalError, SceneFileError};
+use crate::errors::{
+    guard, invalid, panic_message, range, state, world_error, InternalError, SceneFileError,
+};
 use crate::params::{pose_arg, PyPose, PySettings};
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
@@ -76,8 +78,7 @@ impl State {
     }
 }
 
-const NO_SCRIPT: &str =
-    "the world was made by the builder: it has no script (step it with step())";
+const NO_SCRIPT: &str = "the world was made by the builder: it has no script (step it with step())";
 
 /// The build report as lines of text.
 fn report_lines(report: &BuildReport) -> Vec<String> {
@@ -258,6 +259,9 @@ fn scene_file_of(st: &State) -> PyResult<&scene_file::LoadedScene> {
     }
 }
 
+/// A force and a torque as two `(3,)` arrays.
+type Wrench<'py> = (Bound<'py, PyArray1<f32>>, Bound<'py, PyArray1<f32>>);
+
 /// Signed volume of a tet (m³), in f64.
 fn tet_volume(p: &[Vec3], t: [u32; 4]) -> f64 {
     let a = p[t[0] as usize].as_dvec3();
@@ -271,13 +275,31 @@ fn tet_volume(p: &[Vec3], t: [u32; 4]) -> f64 {
 impl PyWorld {
     /// The embedded default scene: the laparoscopic cholecystectomy (a liver pinned
     /// at its ligaments, the gallbladder on it, a grasper that rests, drags the
-    /// fundus and clamps), about `liver_nodes` and `gallbladder_nodes` nodes. Its
+    /// fundus and clamps), about `liver_nodes` and `gallbladder_nodes` nodes (each
+    /// in 100..=1000000; `BuildError` otherwise). Its
     /// script moves the grasper: `advance()` plays it frame by frame, `step()` steps
     /// without it.
     #[staticmethod]
     #[pyo3(signature = (liver_nodes = LIVER_NODES, gallbladder_nodes = GALLBLADDER_NODES))]
-    fn default_scene(py: Python<'_>, liver_nodes: usize, gallbladder_nodes: usize) -> PyResult<Self> {
+    fn default_scene(
+        py: Python<'_>,
+        liver_nodes: usize,
+        gallbladder_nodes: usize,
+    ) -> PyResult<Self> {
         guard(|| {
+            // The organ meshes clamp their node counts into this range: refuse what
+            // would be clamped, as `World.embedded` does.
+            let (min, max) = SceneName::Liver.node_range();
+            for (what, n) in [
+                ("liver_nodes", liver_nodes),
+                ("gallbladder_nodes", gallbladder_nodes),
+            ] {
+                if !(min..=max).contains(&n) {
+                    return Err(crate::errors::BuildError::new_err(format!(
+                        "{what} = {n} is not in {min}..={max}"
+                    )));
+                }
+            }
             let s = py
                 .detach(|| DefaultScene::try_with_resolution(liver_nodes, gallbladder_nodes))
                 .map_err(|e| crate::errors::BuildError::new_err(e.to_string()))?;
@@ -292,7 +314,9 @@ impl PyWorld {
     #[pyo3(signature = (name, nodes = None))]
     fn embedded(py: Python<'_>, name: &str, nodes: Option<usize>) -> PyResult<Self> {
         guard(|| {
-            let scene: SceneName = name.parse().map_err(|e: viscera::scenes::SceneError| invalid(e.to_string()))?;
+            let scene: SceneName = name
+                .parse()
+                .map_err(|e: viscera::scenes::SceneError| invalid(e.to_string()))?;
             let s = py
                 .detach(|| build_scene(scene, nodes))
                 .map_err(|e| crate::errors::BuildError::new_err(e.to_string()))?;
@@ -430,17 +454,26 @@ impl PyWorld {
 
     /// Current positions, an `(n, 3)` float32 array (m): a copy.
     fn positions<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f32>>> {
-        self.read(py, |st| Ok(arrays::flat3_array(py, st.world().nodes().positions_flat())))
+        self.read(py, |st| {
+            Ok(arrays::flat3_array(py, st.world().nodes().positions_flat()))
+        })
     }
 
     /// Current velocities, an `(n, 3)` float32 array (m/s): a copy.
     fn velocities<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f32>>> {
-        self.read(py, |st| Ok(arrays::flat3_array(py, st.world().nodes().velocities_flat())))
+        self.read(py, |st| {
+            Ok(arrays::flat3_array(
+                py,
+                st.world().nodes().velocities_flat(),
+            ))
+        })
     }
 
     /// Rest (build-time) positions, `(n, 3)` float32 (m): a copy.
     fn rest_positions<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f32>>> {
-        self.read(py, |st| Ok(arrays::vec3_array(py, &st.world().nodes().rest_positions)))
+        self.read(py, |st| {
+            Ok(arrays::vec3_array(py, &st.world().nodes().rest_positions))
+        })
     }
 
     /// Set every node's position (an `(n, 3)` array, m, n = `node_count`) and zero
@@ -467,7 +500,9 @@ impl PyWorld {
 
     /// The bodies' names, in order.
     fn body_names(&self, py: Python<'_>) -> PyResult<Vec<String>> {
-        self.read(py, |st| Ok(st.world().bodies().iter().map(|b| b.name.clone()).collect()))
+        self.read(py, |st| {
+            Ok(st.world().bodies().iter().map(|b| b.name.clone()).collect())
+        })
     }
 
     /// The index of the body called `name`; `OutOfRangeError` listing the names if
@@ -513,13 +548,17 @@ impl PyWorld {
 
     /// A body's outer surface, `(t, 3)` int64 world node ids (a copy).
     fn body_surface<'py>(&self, py: Python<'py>, body: i64) -> PyResult<Bound<'py, PyArray2<i64>>> {
-        self.read(py, |st| Ok(arrays::tuple_array(py, &body_of(st.world(), body)?.surface)))
+        self.read(py, |st| {
+            Ok(arrays::tuple_array(py, &body_of(st.world(), body)?.surface))
+        })
     }
 
     /// A solid body's tets, `(m, 4)` int64 world node ids, positively oriented (a
     /// copy; empty for hollow bodies).
     fn body_tets<'py>(&self, py: Python<'py>, body: i64) -> PyResult<Bound<'py, PyArray2<i64>>> {
-        self.read(py, |st| Ok(arrays::tuple_array(py, &body_of(st.world(), body)?.tets)))
+        self.read(py, |st| {
+            Ok(arrays::tuple_array(py, &body_of(st.world(), body)?.tets))
+        })
     }
 
     /// A body's volume over its rest volume (the tets' sum for a solid, the
@@ -533,7 +572,11 @@ impl PyWorld {
 
     /// Each tet's volume over its rest volume for a solid body, a `(m,)` float64
     /// array in the order of `body_tets` (empty for hollow bodies).
-    fn tet_volume_ratios<'py>(&self, py: Python<'py>, body: i64) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    fn tet_volume_ratios<'py>(
+        &self,
+        py: Python<'py>,
+        body: i64,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         self.read(py, |st| {
             let w = st.world();
             let b = body_of(w, body)?;
@@ -552,17 +595,29 @@ impl PyWorld {
     /// (`target`, 3 floats, m); it moves there over the frame's substeps.
     /// `OutOfRangeError` for an unknown node, `WrongStateError` for one that is not
     /// kinematic.
-    fn set_kinematic_target(&self, py: Python<'_>, node: i64, target: &Bound<'_, PyAny>) -> PyResult<()> {
+    fn set_kinematic_target(
+        &self,
+        py: Python<'_>,
+        node: i64,
+        target: &Bound<'_, PyAny>,
+    ) -> PyResult<()> {
         let t = arrays::vec3(target, "target")?;
         self.change(py, |st| {
             let id = node_id(st.world(), node)?;
-            st.world_mut().set_kinematic_target(id, t).map_err(world_error)
+            st.world_mut()
+                .set_kinematic_target(id, t)
+                .map_err(world_error)
         })
     }
 
     /// `set_kinematic_target` for many nodes: `nodes` `(k,)` world ids, `targets`
     /// `(k, 3)`. All are checked before any is set.
-    fn set_kinematic_targets(&self, py: Python<'_>, nodes: &Bound<'_, PyAny>, targets: &Bound<'_, PyAny>) -> PyResult<()> {
+    fn set_kinematic_targets(
+        &self,
+        py: Python<'_>,
+        nodes: &Bound<'_, PyAny>,
+        targets: &Bound<'_, PyAny>,
+    ) -> PyResult<()> {
         let ids = arrays::index_list(nodes, "nodes")?;
         let t = arrays::points(targets, "targets")?;
         if ids.len() != t.len() {
@@ -590,16 +645,28 @@ impl PyWorld {
 
     /// Set the external force (N, 3 floats) on world node `node`, replacing the
     /// one before.
-    fn set_external_force(&self, py: Python<'_>, node: i64, force: &Bound<'_, PyAny>) -> PyResult<()> {
+    fn set_external_force(
+        &self,
+        py: Python<'_>,
+        node: i64,
+        force: &Bound<'_, PyAny>,
+    ) -> PyResult<()> {
         let f = arrays::vec3(force, "force")?;
         self.change(py, |st| {
             let id = node_id(st.world(), node)?;
-            st.world_mut().set_external_force(id, f).map_err(world_error)
+            st.world_mut()
+                .set_external_force(id, f)
+                .map_err(world_error)
         })
     }
 
     /// `set_external_force` for many nodes: `nodes` `(k,)`, `forces` `(k, 3)` (N).
-    fn set_external_forces(&self, py: Python<'_>, nodes: &Bound<'_, PyAny>, forces: &Bound<'_, PyAny>) -> PyResult<()> {
+    fn set_external_forces(
+        &self,
+        py: Python<'_>,
+        nodes: &Bound<'_, PyAny>,
+        forces: &Bound<'_, PyAny>,
+    ) -> PyResult<()> {
         let ids = arrays::index_list(nodes, "nodes")?;
         let f = arrays::points(forces, "forces")?;
         if ids.len() != f.len() {
@@ -623,13 +690,19 @@ impl PyWorld {
 
     /// The external forces on every node, `(n, 3)` float32 (N): a copy.
     fn external_forces<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f32>>> {
-        self.read(py, |st| Ok(arrays::vec3_array(py, &st.world().nodes().external_forces)))
+        self.read(py, |st| {
+            Ok(arrays::vec3_array(py, &st.world().nodes().external_forces))
+        })
     }
 
     /// Move plane `plane` (in the order added) to `normal · x = offset` (m) from the
     /// next step on.
     fn set_plane_offset(&self, py: Python<'_>, plane: usize, offset: f32) -> PyResult<()> {
-        self.change(py, |st| st.world_mut().set_plane_offset(plane, offset).map_err(world_error))
+        self.change(py, |st| {
+            st.world_mut()
+                .set_plane_offset(plane, offset)
+                .map_err(world_error)
+        })
     }
 
     /// Number of tools.
@@ -714,11 +787,7 @@ impl PyWorld {
     /// Force feedback: `(force, torque)`, two `(3,)` float32 arrays: the force (N)
     /// and torque (N·m, about the tool's origin) the tissue exerted on `tool` over
     /// the last substep (contact on its spheres plus the pull of what it grasps).
-    fn tool_wrench<'py>(
-        &self,
-        py: Python<'py>,
-        tool: i64,
-    ) -> PyResult<(Bound<'py, PyArray1<f32>>, Bound<'py, PyArray1<f32>>)> {
+    fn tool_wrench<'py>(&self, py: Python<'py>, tool: i64) -> PyResult<Wrench<'py>> {
         self.read(py, |st| {
             let id = tool_id(st.world(), tool)?;
             let (f, t) = st.world().tool_wrench(id);
@@ -762,7 +831,11 @@ impl PyWorld {
 
     /// The force (N, `(3,)` float32) drive `drive` applied to its nodes over the
     /// last step, summed (what a displacement-controlled rig's load cell reads).
-    fn drive_force<'py>(&self, py: Python<'py>, drive: usize) -> PyResult<Bound<'py, PyArray1<f32>>> {
+    fn drive_force<'py>(
+        &self,
+        py: Python<'py>,
+        drive: usize,
+    ) -> PyResult<Bound<'py, PyArray1<f32>>> {
         self.read(py, |st| {
             let s = scene_file_of(st)?;
             let v = s.drive_force(drive).ok_or_else(|| {
@@ -799,7 +872,14 @@ impl PyWorld {
     /// frame): an island that failed the check and was put back to the frame's
     /// start.
     fn faults(&self, py: Python<'_>) -> PyResult<Vec<String>> {
-        self.read(py, |st| Ok(st.world().faults().iter().map(ToString::to_string).collect()))
+        self.read(py, |st| {
+            Ok(st
+                .world()
+                .faults()
+                .iter()
+                .map(ToString::to_string)
+                .collect())
+        })
     }
 
     /// The build's notes (turned tets, flipped surfaces, warnings), one line each.
@@ -811,14 +891,22 @@ impl PyWorld {
     /// The solver settings (a copy: assign `world.settings = s` to change them).
     #[getter]
     fn settings(&self, py: Python<'_>) -> PyResult<PySettings> {
-        self.read(py, |st| Ok(PySettings { inner: *st.world().settings() }))
+        self.read(py, |st| {
+            Ok(PySettings {
+                inner: *st.world().settings(),
+            })
+        })
     }
 
     /// Replace the solver settings from the next step on (checked; the old ones are
     /// kept on failure).
     #[setter]
     fn set_settings(&self, py: Python<'_>, settings: PySettings) -> PyResult<()> {
-        self.change(py, |st| st.world_mut().set_settings(settings.inner).map_err(world_error))
+        self.change(py, |st| {
+            st.world_mut()
+                .set_settings(settings.inner)
+                .map_err(world_error)
+        })
     }
 
     /// Set the spring mode by name (`Settings.names("spring_mode")`), keeping the
@@ -834,6 +922,12 @@ impl PyWorld {
             };
             st.world_mut().set_settings(s).map_err(world_error)
         })
+    }
+
+    /// For the tests of the panic guard only: panic inside a change of the world,
+    /// which poisons it (every later call raises `InternalError`).
+    fn _panic_for_tests(&self, py: Python<'_>) -> PyResult<()> {
+        self.change(py, |_| panic!("a panic the tests asked for"))
     }
 
     fn __repr__(&self, py: Python<'_>) -> PyResult<String> {

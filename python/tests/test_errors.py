@@ -200,3 +200,37 @@ def test_hostile_mesh_bytes_do_not_crash():
                 viscera.parse_mesh(data, fmt)
             except viscera.MeshError:
                 pass
+
+
+def test_scene_sizes_and_numbers_out_of_range():
+    with pytest.raises(viscera.BuildError, match=r"liver_nodes = 1000000000000 is not in 100..=1000000"):
+        viscera.World.default_scene(liver_nodes=10**12)
+    with pytest.raises(viscera.BuildError, match="nodes"):
+        viscera.World.embedded("beam", 10**9)
+    with pytest.raises(OverflowError):
+        viscera.Settings(substeps=2**40)
+    with pytest.raises(OverflowError):
+        viscera.World.default_scene(liver_nodes=-5)
+    b = viscera.SceneBuilder()
+    body = b.add_solid(PTS, TETS)
+    b.set_node_mass(body, 2, -1.0)
+    with pytest.raises(viscera.BuildError, match="mass"):
+        b.build()
+    # An empty batch steps nothing.
+    viscera.Batch([]).step(3)
+
+
+def test_a_panic_becomes_internal_error_and_poisons_the_world():
+    w = build()
+    other = build()
+    with pytest.raises(viscera.InternalError, match="a panic the tests asked for"):
+        w._panic_for_tests()
+    with pytest.raises(viscera.InternalError, match="left unusable by an earlier panic"):
+        w.step()
+    with pytest.raises(viscera.InternalError, match="left unusable"):
+        w.positions()
+    with pytest.raises(viscera.InternalError, match="world 0 of the batch was left unusable"):
+        viscera.Batch([w, other]).step()
+    # Other worlds are untouched.
+    other.step()
+    assert other.frame == 1
