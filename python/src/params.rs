@@ -635,8 +635,9 @@ impl PySettings {
         (g.x, g.y, g.z)
     }
     #[setter]
-    fn set_gravity(&mut self, v: (f32, f32, f32)) {
-        self.inner.gravity = Vec3::new(v.0, v.1, v.2);
+    fn set_gravity(&mut self, v: &Bound<'_, PyAny>) -> PyResult<()> {
+        self.inner.gravity = crate::arrays::vec3(v, "settings.gravity")?;
+        Ok(())
     }
     /// How spring dashpots are integrated (`Settings.names("dashpot")`).
     #[getter]
@@ -693,15 +694,12 @@ impl PySettings {
 /// given, its length within 1e-3 of 1), `opening` the jaw angle (rad; a grasper
 /// grasps when it closes below 0.15 and lets go when it opens past 0.3).
 ///
-/// `Pose(position=(0, 0, 0), rotation=(0, 0, 0, 1), opening=0.6)`.
+/// `Pose(position=(0, 0, 0), rotation=(0, 0, 0, 1), opening=0.6)`; position and
+/// rotation may be any sequence or array of 3 and 4 numbers.
 #[pyclass(module = "viscera", name = "Pose", from_py_object)]
 #[derive(Clone, Debug)]
 pub struct PyPose {
-    /// Origin of the tool frame (m), `(x, y, z)`.
-    #[pyo3(get, set)]
     position: (f32, f32, f32),
-    /// Rotation, a unit quaternion `(x, y, z, w)`.
-    #[pyo3(get, set)]
     rotation: (f32, f32, f32, f32),
     /// Jaw opening (rad).
     #[pyo3(get, set)]
@@ -749,13 +747,48 @@ impl PyPose {
 #[pymethods]
 impl PyPose {
     #[new]
-    #[pyo3(signature = (position = (0.0, 0.0, 0.0), rotation = (0.0, 0.0, 0.0, 1.0), opening = 0.6))]
-    fn new(position: (f32, f32, f32), rotation: (f32, f32, f32, f32), opening: f32) -> Self {
-        Self {
-            position,
-            rotation,
+    #[pyo3(signature = (position = None, rotation = None, opening = 0.6))]
+    fn new(
+        position: Option<&Bound<'_, PyAny>>,
+        rotation: Option<&Bound<'_, PyAny>>,
+        opening: f32,
+    ) -> PyResult<Self> {
+        let mut p = Self {
+            position: (0.0, 0.0, 0.0),
+            rotation: (0.0, 0.0, 0.0, 1.0),
             opening,
+        };
+        if let Some(v) = position {
+            p.set_position(v)?;
         }
+        if let Some(v) = rotation {
+            p.set_rotation(v)?;
+        }
+        Ok(p)
+    }
+
+    /// Origin of the tool frame (m), `(x, y, z)`; set from any 3 numbers.
+    #[getter]
+    fn position(&self) -> (f32, f32, f32) {
+        self.position
+    }
+    #[setter]
+    fn set_position(&mut self, v: &Bound<'_, PyAny>) -> PyResult<()> {
+        let p = crate::arrays::vec3(v, "pose.position")?;
+        self.position = (p.x, p.y, p.z);
+        Ok(())
+    }
+
+    /// Rotation, a unit quaternion `(x, y, z, w)`; set from any 4 numbers.
+    #[getter]
+    fn rotation(&self) -> (f32, f32, f32, f32) {
+        self.rotation
+    }
+    #[setter]
+    fn set_rotation(&mut self, v: &Bound<'_, PyAny>) -> PyResult<()> {
+        let [x, y, z, w] = crate::arrays::fixed::<4>(v, "pose.rotation")?;
+        self.rotation = (x, y, z, w);
+        Ok(())
     }
 
     fn __repr__(&self) -> String {

@@ -15,6 +15,7 @@ use crate::errors::{
 use crate::params::{pose_arg, PyPose, PySettings};
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::{Arc, Mutex, MutexGuard, TryLockError};
 use viscera::glam::{DVec3, Vec3};
@@ -257,6 +258,29 @@ fn scene_file_of(st: &State) -> PyResult<&scene_file::LoadedScene> {
             "the world was not loaded from a scene file: it has no drives",
         )),
     }
+}
+
+/// A fault kind's name: the variant's, in snake case (`Runaway { .. }` is
+/// `runaway`, `NonFinitePosition` `non_finite_position`). Read from the `Debug`
+/// form, so that a kind the engine gains is named without a change here.
+fn fault_kind(k: &viscera::FaultKind) -> String {
+    let debug = format!("{k:?}");
+    let variant = debug
+        .split(|c: char| !c.is_ascii_alphanumeric())
+        .next()
+        .unwrap_or_default();
+    let mut name = String::new();
+    for (i, c) in variant.chars().enumerate() {
+        if c.is_ascii_uppercase() {
+            if i > 0 {
+                name.push('_');
+            }
+            name.push(c.to_ascii_lowercase());
+        } else {
+            name.push(c);
+        }
+    }
+    name
 }
 
 /// A force and a torque as two `(3,)` arrays.
@@ -868,17 +892,26 @@ impl PyWorld {
         self.read(py, |st| Ok(st.world().fault_count()))
     }
 
-    /// The faults of the last frame, one line of text each (empty in a healthy
-    /// frame): an island that failed the check and was put back to the frame's
-    /// start.
-    fn faults(&self, py: Python<'_>) -> PyResult<Vec<String>> {
+    /// The faults of the last frame (empty in a healthy frame): each an island that
+    /// failed the check and was put back to the frame's start, as a dict with
+    /// `island` (index), `frame`, `node` (its first failing world node), `kind`
+    /// (`non_finite_position`, `non_finite_velocity`, `runaway`, `volume_runaway`,
+    /// `energy_growth`) and `message` (the engine's sentence).
+    fn faults<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
         self.read(py, |st| {
-            Ok(st
-                .world()
+            st.world()
                 .faults()
                 .iter()
-                .map(ToString::to_string)
-                .collect())
+                .map(|f| {
+                    let d = PyDict::new(py);
+                    d.set_item("island", f.island)?;
+                    d.set_item("frame", f.frame)?;
+                    d.set_item("node", f.node.0)?;
+                    d.set_item("kind", fault_kind(&f.kind))?;
+                    d.set_item("message", f.to_string())?;
+                    Ok(d)
+                })
+                .collect()
         })
     }
 

@@ -234,3 +234,21 @@ def test_a_panic_becomes_internal_error_and_poisons_the_world():
     # Other worlds are untouched.
     other.step()
     assert other.frame == 1
+
+
+def test_a_blow_up_is_contained_and_reported_as_a_fault():
+    w = build()
+    before = w.positions()
+    w.set_external_force(7, (0.0, 0.0, 1e12))
+    w.step()
+    faults = w.faults()
+    assert w.fault_count == len(faults) >= 1
+    f = faults[0]
+    assert f["kind"] in ("runaway", "non_finite_position", "non_finite_velocity", "energy_growth")
+    assert f["frame"] == 1 and f["island"] == 0 and 0 <= f["node"] < 8
+    assert isinstance(f["message"], str) and f["message"]
+    # The island was put back to the frame's start.
+    np.testing.assert_array_equal(w.positions(), before)
+    w.set_external_force(7, (0.0, 0.0, 0.0))
+    w.step()
+    assert w.faults() == [] and w.fault_count == len(faults)

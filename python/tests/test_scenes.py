@@ -228,3 +228,14 @@ def test_hollow_body_and_copy():
     c.step()
     assert c.frame == 6 and w.frame == 5
     np.testing.assert_array_equal(w.body_surface(body).shape, (8, 3))
+
+
+def test_poses_and_gravity_take_any_sequence():
+    p = viscera.Pose(position=np.array([0.1, 0.2, 0.3]), rotation=[0, 0, 0, 1], opening=0.2)
+    assert p.position == pytest.approx((0.1, 0.2, 0.3)) and p.rotation == (0.0, 0.0, 0.0, 1.0)
+    p.position = [1, 2, 3]
+    assert p.position == (1.0, 2.0, 3.0)
+    with pytest.raises(viscera.VisceraError, match=r"pose.rotation: shape \(3,\) is not \(4,\)"):
+        p.rotation = (0, 0, 1)
+    s = viscera.Settings(gravity=np.array([0.0, 0.0, -1.0]))
+    assert s.gravity == (0.0, 0.0, -1.0)

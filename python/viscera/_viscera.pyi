@@ -118,12 +118,15 @@ class Settings:
     substeps: int
     iterations: int
     max_substeps: int
-    gravity: Tuple[float, float, float]
     dashpot: str
     kernels: str
     spring_mode: str
     solver: str
     def __init__(self, **fields: Any) -> None: ...
+    @property
+    def gravity(self) -> Tuple[float, float, float]: ...
+    @gravity.setter
+    def gravity(self, v: _Vec3) -> None: ...
     @staticmethod
     def names(what: str) -> list[str]: ...
     def validate(self) -> None: ...
@@ -131,15 +134,21 @@ class Settings:
 class Pose:
     """A tool's pose: position (m), rotation quaternion (x, y, z, w), opening (rad)."""
 
-    position: Tuple[float, float, float]
-    rotation: Tuple[float, float, float, float]
     opening: float
     def __init__(
         self,
-        position: Tuple[float, float, float] = (0.0, 0.0, 0.0),
-        rotation: Tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0),
+        position: Optional[_Vec3] = None,
+        rotation: Optional[Sequence[float]] = None,
         opening: float = 0.6,
     ) -> None: ...
+    @property
+    def position(self) -> Tuple[float, float, float]: ...
+    @position.setter
+    def position(self, v: _Vec3) -> None: ...
+    @property
+    def rotation(self) -> Tuple[float, float, float, float]: ...
+    @rotation.setter
+    def rotation(self, v: Sequence[float]) -> None: ...
 
 class SceneBuilder:
     """A scene recorded from arrays, built into a ``World`` by ``build()``."""
@@ -235,7 +244,7 @@ class World:
     def drive_forces(self) -> _F32: ...
     @property
     def fault_count(self) -> int: ...
-    def faults(self) -> list[str]: ...
+    def faults(self) -> list[dict[str, Any]]: ...
     @property
     def warnings(self) -> list[str]: ...
     settings: Settings
