@@ -78,6 +78,7 @@ def test_empty_arrays():
     assert viscera.SceneBuilder().build().node_count == 0
 
 
+@pytest.mark.filterwarnings("ignore:overflow encountered in cast")
 @pytest.mark.parametrize("value", [np.nan, np.inf, -np.inf, 1e300])
 def test_non_finite_and_huge_positions_are_refused(value):
     pts = PTS.copy()
