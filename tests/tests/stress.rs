@@ -113,18 +113,30 @@ fn check_rules(r: &CaseResult) {
 
 #[test]
 fn every_case_of_every_model_follows_the_rules() {
-    for name in CASES {
-        for model in [
-            Model::Method,
-            Model::MethodConstraint,
-            Model::MethodVbd,
-            Model::MethodNewton,
-            Model::Msd,
-        ] {
-            check_rules(&run_case(name, model));
-        }
+    // The cases side by side on the rayon pool (each case's numbers do not depend on
+    // what runs beside it), checked in order after.
+    use rayon::prelude::*;
+    let pairs: Vec<(&str, Model)> = CASES
+        .iter()
+        .flat_map(|&name| MODELS.map(|model| (name, model)))
+        .collect();
+    let results: Vec<_> = pairs
+        .par_iter()
+        .map(|&(name, model)| run_case(name, model))
+        .collect();
+    for r in &results {
+        check_rules(r);
     }
 }
+
+/// Every model of the matrix.
+const MODELS: [Model; 5] = [
+    Model::Method,
+    Model::MethodConstraint,
+    Model::MethodVbd,
+    Model::MethodNewton,
+    Model::Msd,
+];
 
 #[test]
 fn the_tolerance_is_two_percent_of_the_rest_diagonal() {
@@ -168,13 +180,7 @@ fn a_stiffness_the_guard_rolls_back_every_load_frame_is_failed() {
 
 #[test]
 fn coincident_nodes_are_refused_with_the_nodes_named() {
-    for model in [
-        Model::Method,
-        Model::MethodConstraint,
-        Model::MethodVbd,
-        Model::MethodNewton,
-        Model::Msd,
-    ] {
+    for model in MODELS {
         let r = run_case("coincident_nodes", model);
         assert_eq!(r.outcome, Outcome::Refused, "{}", r.detail);
         assert!(r.detail.contains("zero length"), "{}", r.detail);
@@ -198,15 +204,13 @@ fn the_converged_reference_is_converged() {
     // The box cases are judged against the same case stepped at its reference substep;
     // halving that substep again must move the end state by well under the
     // tolerance, or the reference would not be one.
+    use rayon::prelude::*;
     let r = run_case("ordinary", Model::Method);
-    for model in [
-        Model::Method,
-        Model::MethodConstraint,
-        Model::MethodVbd,
-        Model::MethodNewton,
-        Model::Msd,
-    ] {
-        let d = reference_spread("ordinary", model, REFERENCE_SUBSTEP).expect("no fault");
+    let spreads: Vec<f32> = MODELS
+        .par_iter()
+        .map(|&model| reference_spread("ordinary", model, REFERENCE_SUBSTEP).expect("no fault"))
+        .collect();
+    for (&model, &d) in MODELS.iter().zip(&spreads) {
         println!(
             "{}: the reference moves {:.3} mm from 64 to 128 substeps (tolerance {:.3} mm)",
             model.name(),
