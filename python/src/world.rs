@@ -81,26 +81,6 @@ impl State {
 
 const NO_SCRIPT: &str = "the world was made by the builder: it has no script (step it with step())";
 
-/// The build report as lines of text.
-fn report_lines(report: &BuildReport) -> Vec<String> {
-    let mut lines = Vec::new();
-    let mut bodies: Vec<u32> = report.reoriented_tets.iter().map(|&(b, _)| b).collect();
-    bodies.dedup();
-    for b in bodies {
-        let n = report.reoriented_tets.iter().filter(|t| t.0 == b).count();
-        lines.push(format!(
-            "body {b}: {n} tets were given with negative orientation and turned"
-        ));
-    }
-    for b in &report.flipped_surfaces {
-        lines.push(format!(
-            "body {b}: the surface was wound inward and has been flipped"
-        ));
-    }
-    lines.extend(report.warnings.iter().cloned());
-    lines
-}
-
 /// Lock a world's state, waiting (with the GIL released) while a batch steps it.
 pub(crate) fn lock<'a>(py: Python<'_>, m: &'a Mutex<State>) -> PyResult<MutexGuard<'a, State>> {
     loop {
@@ -135,7 +115,7 @@ impl PyWorld {
         Self {
             state: Arc::new(Mutex::new(State {
                 src,
-                warnings: report_lines(report),
+                warnings: report.lines(),
                 poisoned: false,
             })),
         }
@@ -226,20 +206,6 @@ fn node_id(w: &World, node: i64) -> PyResult<NodeId> {
             "node {node} does not exist (the world has {n} nodes)"
         ))),
     }
-}
-
-/// Each tool's name: the name of the body its spheres belong to.
-fn tool_names(world: &World) -> Vec<String> {
-    world
-        .tools()
-        .iter()
-        .map(|t| {
-            t.nodes
-                .first()
-                .and_then(|&n| world.bodies().iter().find(|b| b.nodes.contains(&n)))
-                .map_or(String::new(), |b| b.name.clone())
-        })
-        .collect()
 }
 
 fn name_list<'a>(names: impl Iterator<Item = &'a str>) -> String {
@@ -738,17 +704,24 @@ impl PyWorld {
     /// The tools' names (a scene file's `[[tool]]` names, the builder's, or
     /// `grasper` in the default scene).
     fn tool_names(&self, py: Python<'_>) -> PyResult<Vec<String>> {
-        self.read(py, |st| Ok(tool_names(st.world())))
+        self.read(py, |st| {
+            Ok(st
+                .world()
+                .tool_names()
+                .into_iter()
+                .map(String::from)
+                .collect())
+        })
     }
 
     /// The index of the tool called `name`; `OutOfRangeError` listing the names.
     fn find_tool(&self, py: Python<'_>, name: &str) -> PyResult<usize> {
         self.read(py, |st| {
-            let names = tool_names(st.world());
-            names.iter().position(|n| n == name).ok_or_else(|| {
+            let names = st.world().tool_names();
+            names.iter().position(|n| *n == name).ok_or_else(|| {
                 range(format!(
                     "no tool is called '{name}' (the tools: {})",
-                    name_list(names.iter().map(String::as_str))
+                    name_list(names.iter().copied())
                 ))
             })
         })

@@ -57,21 +57,7 @@ fn c_line(s: String) -> CString {
 
 impl ViscWorld {
     pub(crate) fn boxed(scene: WorldSource, report: &BuildReport) -> *mut ViscWorld {
-        let mut lines: Vec<String> = Vec::new();
-        let mut bodies: Vec<u32> = report.reoriented_tets.iter().map(|&(b, _)| b).collect();
-        bodies.dedup();
-        for b in bodies {
-            let n = report.reoriented_tets.iter().filter(|t| t.0 == b).count();
-            lines.push(format!(
-                "body {b}: {n} tets were given with negative orientation and turned"
-            ));
-        }
-        for b in &report.flipped_surfaces {
-            lines.push(format!(
-                "body {b}: the surface was wound inward and has been flipped"
-            ));
-        }
-        lines.extend(report.warnings.iter().cloned());
+        let lines = report.lines();
         Box::into_raw(Box::new(ViscWorld {
             scene,
             warnings: lines.into_iter().map(c_line).collect(),

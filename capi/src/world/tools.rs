@@ -27,7 +27,7 @@ pub unsafe extern "C" fn viscera_world_find_tool(
         let name = unsafe { ffi::string(name, "name") }?;
         // SAFETY: as above.
         let out = unsafe { Out::new(out_tool, "out_tool") }?;
-        let names = tool_names(w.world());
+        let names = w.world().tool_names();
         let k = names.iter().position(|n| *n == name).ok_or_else(|| {
             Error::range(format!(
                 "no tool is called '{name}' (the tools: {})",
@@ -37,20 +37,6 @@ pub unsafe extern "C" fn viscera_world_find_tool(
         out.write(k as u32);
         Ok(())
     })
-}
-
-/// Each tool's name: the name of the body its spheres belong to.
-fn tool_names(world: &viscera::World) -> Vec<&str> {
-    world
-        .tools()
-        .iter()
-        .map(|t| {
-            t.nodes
-                .first()
-                .and_then(|&n| world.bodies().iter().find(|b| b.nodes.contains(&n)))
-                .map_or("", |b| b.name.as_str())
-        })
-        .collect()
 }
 
 /// Write the number of tools to `*out`.

@@ -235,3 +235,27 @@ pub struct BuildReport {
     /// Human-readable warnings (e.g. a spring pass past its explicit stability bound).
     pub warnings: Vec<String>,
 }
+
+impl BuildReport {
+    /// Everything in the report as lines of text: one per body with re-oriented tets,
+    /// one per flipped surface, then the warnings.
+    #[must_use]
+    pub fn lines(&self) -> Vec<String> {
+        let mut lines = Vec::new();
+        let mut bodies: Vec<u32> = self.reoriented_tets.iter().map(|&(b, _)| b).collect();
+        bodies.dedup();
+        for b in bodies {
+            let n = self.reoriented_tets.iter().filter(|t| t.0 == b).count();
+            lines.push(format!(
+                "body {b}: {n} tets were given with negative orientation and turned"
+            ));
+        }
+        for b in &self.flipped_surfaces {
+            lines.push(format!(
+                "body {b}: the surface was wound inward and has been flipped"
+            ));
+        }
+        lines.extend(self.warnings.iter().cloned());
+        lines
+    }
+}

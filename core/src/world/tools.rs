@@ -9,6 +9,21 @@ impl World {
         &self.tools
     }
 
+    /// Each tool's name, in tool order: the name of the body its spheres belong to
+    /// (empty for a tool without spheres).
+    #[must_use]
+    pub fn tool_names(&self) -> Vec<&str> {
+        self.tools
+            .iter()
+            .map(|t| {
+                t.nodes
+                    .first()
+                    .and_then(|&n| self.bodies().iter().find(|b| b.nodes.contains(&n)))
+                    .map_or("", |b| b.name.as_str())
+            })
+            .collect()
+    }
+
     /// Set where tool `id` must be at the end of the next frame: its spheres move
     /// there over the frame's substeps. Closing the jaws below the grasp threshold
     /// grasps the tissue between them, opening them past the release threshold lets

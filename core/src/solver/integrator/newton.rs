@@ -54,6 +54,7 @@ use crate::solver::step::Frame;
 use crate::solver::views::Views;
 use glam::{Mat3, Vec3};
 use rayon::prelude::*;
+use viscera_simd::kernels::SECOND_NODE;
 
 /// Relative residual (preconditioned norm) at which the conjugate gradients of one
 /// Newton iteration stop.
@@ -120,12 +121,9 @@ struct ContactLin {
 pub struct Newton {
     /// Whether the adjacency is made.
     pub built: bool,
-
-    /// Node `i`'s springs are `node_springs[spring_start[i] .. spring_start[i + 1]]`,
-    /// each `2 s + 1` where the node is the spring's `b`, `2 s` where it is its `a`.
-    spring_start: Vec<u32>,
-    node_springs: Vec<u32>,
-    /// Node `i`'s tets, each `4 t + c` with `c` the node's corner.
+    /// Node `i`'s tets are `node_tets[tet_start[i] .. tet_start[i + 1]]`, each
+    /// `4 t + c` with `c` the node's corner (its springs are the island's
+    /// [`Island::spring_adjacency`]).
     tet_start: Vec<u32>,
     node_tets: Vec<u32>,
     /// Each spring's constants (as block descent stores them per node).
@@ -149,8 +147,6 @@ pub struct Newton {
     ap: Vec<Vec3>,
     trial: Vec<Vec3>,
     partials: Vec<f64>,
-    /// Conjugate-gradient iterations of the last Newton iteration.
-    pub last_cg_iterations: u32,
     /// Conjugate-gradient iterations since the island was made.
     pub cg_iterations: u64,
     /// Newton iterations since the island was made.
@@ -167,43 +163,30 @@ impl Newton {
         *self = Self::default();
     }
 
-    fn build(&mut self, isl_springs: &crate::data::Springs, tets: &[[u32; 4]], n: usize) {
-        let csr = |pairs: &mut dyn Iterator<Item = (u32, u32)>, len: usize| {
-            let list: Vec<(u32, u32)> = pairs.collect();
-            let mut start = vec![0u32; n + 1];
-            for &(i, _) in &list {
-                start[i as usize + 1] += 1;
+    fn build(&mut self, springs: &crate::data::Springs, tets: &[[u32; 4]], n: usize) {
+        let mut tet_start = vec![0u32; n + 1];
+        for ids in tets {
+            for &k in ids {
+                tet_start[k as usize + 1] += 1;
             }
-            for k in 1..=n {
-                start[k] += start[k - 1];
+        }
+        for k in 1..=n {
+            tet_start[k] += tet_start[k - 1];
+        }
+        let mut fill = tet_start.clone();
+        let mut node_tets = vec![0u32; 4 * tets.len()];
+        for (t, ids) in tets.iter().enumerate() {
+            for (c, &k) in ids.iter().enumerate() {
+                node_tets[fill[k as usize] as usize] = 4 * t as u32 + c as u32;
+                fill[k as usize] += 1;
             }
-            let mut fill = start.clone();
-            let mut items = vec![0u32; len];
-            for (i, e) in list {
-                items[fill[i as usize] as usize] = e;
-                fill[i as usize] += 1;
-            }
-            (start, items)
-        };
-        let (a, b) = (&isl_springs.a, &isl_springs.b);
-        let mut sp = (0..a.len()).flat_map(|s| {
-            let s2 = 2 * s as u32;
-            [(a[s], s2), (b[s], s2 + 1)]
-        });
-        let (spring_start, node_springs) = csr(&mut sp, 2 * a.len());
-        let mut tp = tets
-            .iter()
-            .enumerate()
-            .flat_map(|(t, ids)| (0..4).map(move |c| (ids[c], 4 * t as u32 + c as u32)));
-        let (tet_start, node_tets) = csr(&mut tp, 4 * tets.len());
-        let records = (0..a.len())
-            .map(|s| NodeSpring::of(isl_springs, s, b[s]))
+        }
+        let records = (0..springs.len())
+            .map(|s| NodeSpring::of(springs, s, springs.b[s]))
             .collect();
         *self = Self {
             built: true,
             records,
-            spring_start,
-            node_springs,
             tet_start,
             node_tets,
             ..Self::default()
@@ -469,15 +452,15 @@ fn linearise(c: &Ctx<'_>, nw: &mut Newton, x: &[Vec3], par: bool) -> (f64, bool)
     // Gradient and diagonal blocks, node by node.
     nw.blocks.resize(n, (Vec3::ZERO, Mat3::ZERO));
     let (springs, tets) = (&nw.springs, &nw.tets);
-    let (ss, nsp) = (&nw.spring_start, &nw.node_springs);
+    let adj = &isl.spring_adjacency;
     let (ts, ntt) = (&nw.tet_start, &nw.node_tets);
     each(&mut nw.blocks, par, |i, out| {
         let inertia = c.m[i] * c.inv_h2;
         let mut g = (x[i] - c.y[i]) * inertia;
         let mut h = Mat3::from_diagonal(Vec3::splat(inertia));
-        for &e in &nsp[ss[i] as usize..ss[i + 1] as usize] {
-            let l = springs[(e >> 1) as usize];
-            if e & 1 == 0 {
+        for &e in &adj.entries[adj.offsets[i] as usize..adj.offsets[i + 1] as usize] {
+            let l = springs[(e & !SECOND_NODE) as usize];
+            if e & SECOND_NODE == 0 {
                 g -= l.n * l.f;
             } else {
                 g += l.n * l.f;
@@ -541,7 +524,7 @@ fn apply(c: &Ctx<'_>, nw: &mut Newton, p: &[Vec3], out: &mut [Vec3], par: bool) 
         };
     });
     let (su, tc) = (&nw.spring_u, &nw.tet_c);
-    let (ss, ns) = (&nw.spring_start, &nw.node_springs);
+    let adj = &c.isl.spring_adjacency;
     let (ts, nt) = (&nw.tet_start, &nw.node_tets);
     each(out, par, |i, y| {
         if c.w[i] <= 0.0 {
@@ -549,9 +532,9 @@ fn apply(c: &Ctx<'_>, nw: &mut Newton, p: &[Vec3], out: &mut [Vec3], par: bool) 
             return;
         }
         let mut acc = p[i] * (c.m[i] * c.inv_h2);
-        for &e in &ns[ss[i] as usize..ss[i + 1] as usize] {
-            let u = su[(e >> 1) as usize];
-            if e & 1 == 0 {
+        for &e in &adj.entries[adj.offsets[i] as usize..adj.offsets[i + 1] as usize] {
+            let u = su[(e & !SECOND_NODE) as usize];
+            if e & SECOND_NODE == 0 {
                 acc += u;
             } else {
                 acc -= u;
@@ -618,8 +601,10 @@ fn solve(c: &Ctx<'_>, nw: &mut Newton, par: bool) -> Option<f64> {
     let mut z = std::mem::take(&mut nw.z);
     let mut p = std::mem::take(&mut nw.p);
     let mut ap = std::mem::take(&mut nw.ap);
-    for v in [&mut dx, &mut r, &mut z, &mut p, &mut ap] {
-        v.clear();
+    // Only the step starts at zero; the others are written before they are read.
+    dx.clear();
+    dx.resize(n, Vec3::ZERO);
+    for v in [&mut r, &mut z, &mut p, &mut ap] {
         v.resize(n, Vec3::ZERO);
     }
     let blocks = &nw.blocks;
@@ -653,7 +638,6 @@ fn solve(c: &Ctx<'_>, nw: &mut Newton, par: bool) -> Option<f64> {
     }
     let blocks = &nw.blocks;
     let slope = sum(n, par, &mut partials, |i| dot(blocks[i].0, dx[i]));
-    nw.last_cg_iterations = iterations as u32;
     nw.cg_iterations += iterations as u64;
     nw.partials = partials;
     let ok = slope < 0.0 && slope.is_finite();
